@@ -1,0 +1,30 @@
+"""herdkit: planar herding of many evaders by a single pursuer.
+
+Implements, verifies and extends Singh & Chakraborty, "Planar Herding of Multiple
+Evaders with a Single Herder". Public surface::
+
+    import herdkit as hk
+    p = hk.HerdingParams(k=1.0, omega=2.0, R=2.0, k1=1.0)
+    traj = hk.simulate(p, [[0.7071, 0.7071]], t_final=60.0)
+"""
+
+from . import dynamics, frames
+from ._version import __version__
+from .params import HerdingParams, as_flock, kappa_of, leader_of
+from .simulate import escape_bound, simulate
+from .trajectory import Event, Status, Trajectory
+
+__all__ = [
+    "__version__",
+    "HerdingParams",
+    "as_flock",
+    "kappa_of",
+    "leader_of",
+    "simulate",
+    "escape_bound",
+    "Trajectory",
+    "Event",
+    "Status",
+    "dynamics",
+    "frames",
+]

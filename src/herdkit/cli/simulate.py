@@ -1,0 +1,157 @@
+"""``herdkit simulate``: one run of the reference simulation."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .._io import check_writable, current_command
+from ..simulate import simulate
+from ._common import add_law_arguments, emit_json, params_from_args, point, positive_int, positive_real, real
+
+# The paper's Figs 8-9: two evaders under the spiral law.
+PAPER_DEFAULTS = {"k": 1.0, "omega": 2.0, "R": 2.0, "k1": 1.0}
+PAPER_FLOCK = [(0.7071, 0.7071), (-0.3535, 0.3535)]
+PLOT_SUFFIXES = (".png", ".svg", ".pdf")
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "simulate",
+        help="simulate a flock under the spiral or circle law",
+        description=(
+            "Simulate evaders herded by one pursuer with SciPy's solve_ivp (the reference path). "
+            "Without evader options, runs the paper's two-evader example (Figs 8-9)."
+        ),
+    )
+    add_law_arguments(p, defaults=PAPER_DEFAULTS)
+    src = p.add_argument_group("initial flock (one of)").add_mutually_exclusive_group()
+    src.add_argument("--evader", type=point, action="append", metavar="X,Y", help="an evader at (X, Y); repeat for more")
+    src.add_argument("--random", type=positive_int, metavar="N", help="N evaders uniform in the disc of radius --radius")
+    src.add_argument("--evaders-file", type=Path, metavar="F.csv", help="CSV of x,y rows (an x,y header line is allowed)")
+    p.add_argument("--seed", type=int, default=None, help="seed for --random (default 0)")
+    p.add_argument("--radius", type=positive_real, default=None, help="disc radius for --random (default R/2)")
+    p.add_argument("--t-final", type=positive_real, default=60.0, help="final time (default 60)")
+    p.add_argument("--samples", type=positive_int, default=1001, help="output samples on [0, t_final] (default 1001)")
+    p.add_argument("--frame", choices=("xy", "uv"), default="uv", help="integration and plot frame (default uv)")
+    p.add_argument("--rtol", type=positive_real, default=1e-10, help="relative tolerance (default 1e-10)")
+    p.add_argument("--atol", type=positive_real, default=1e-12, help="absolute tolerance (default 1e-12)")
+    p.add_argument("--method", default="DOP853", help="solve_ivp method (default DOP853)")
+    p.add_argument("--escape-radius", type=positive_real, default=None, help="spiral law: escape bound (default 10 max(R, r_i(0)))")
+    p.add_argument("--stop-on-escape", action="store_true", help="stop at the first escape")
+    p.add_argument("--out", type=Path, metavar="F.npz", help="save the trajectory (.npz + .json sidecar)")
+    p.add_argument("--plot", type=Path, metavar="F.png", help="plot evaders, pursuer and target in --frame")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(run=run)
+
+
+def read_evaders_csv(path: Path) -> np.ndarray:
+    """Rows of ``x,y``; blank lines and ``#`` comments skipped; one ``x,y`` header allowed."""
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ValueError(f"`--evaders-file`: cannot read {str(path)!r} ({exc.strerror}).") from None
+    rows: list[tuple[float, float]] = []
+    for lineno, row in enumerate(csv.reader(text.splitlines()), start=1):
+        if not row or not "".join(row).strip() or row[0].lstrip().startswith("#"):
+            continue
+        cells = [c.strip() for c in row]
+        if not rows and [c.lower() for c in cells] == ["x", "y"]:
+            continue
+        if len(cells) != 2:
+            raise ValueError(f"`--evaders-file` line {lineno}: expected two columns x,y, got {len(cells)}.")
+        try:
+            x, y = float(cells[0]), float(cells[1])
+        except ValueError:
+            raise ValueError(f"`--evaders-file` line {lineno}: expected two numbers x,y, got {','.join(cells)!r}.") from None
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise ValueError(f"`--evaders-file` line {lineno}: positions must be finite, got {','.join(cells)!r}.")
+        rows.append((x, y))
+    if not rows:
+        raise ValueError(f"`--evaders-file` {str(path)!r} holds no evader positions.")
+    return np.array(rows)
+
+
+def random_flock(n: int, radius: float, seed: int) -> np.ndarray:
+    """n points uniform in the disc of ``radius`` about the target (area-uniform)."""
+    rng = np.random.default_rng(seed)
+    r = radius * np.sqrt(rng.uniform(size=n))
+    theta = rng.uniform(0.0, 2.0 * np.pi, size=n)
+    return np.stack([r * np.cos(theta), r * np.sin(theta)], axis=-1)
+
+
+def flock_from_args(args: argparse.Namespace) -> np.ndarray:
+    if args.evader:
+        return np.array(args.evader, dtype=float)
+    if args.evaders_file is not None:
+        return read_evaders_csv(args.evaders_file)
+    if args.random is not None:
+        radius = args.radius if args.radius is not None else args.R / 2.0
+        return random_flock(args.random, radius, 0 if args.seed is None else args.seed)
+    return np.array(PAPER_FLOCK)
+
+
+def run(args: argparse.Namespace) -> int:
+    params = params_from_args(args)
+    if args.radius is not None and args.random is None:
+        raise ValueError("`--radius` only applies with `--random N`; drop it or add --random.")
+    if args.seed is not None and args.random is None:
+        raise ValueError("`--seed` only applies with `--random N`; drop it or add --random.")
+    if args.samples < 2:
+        raise ValueError(f"`--samples` must be at least 2 (the start and t_final), got {args.samples}.")
+    flock = flock_from_args(args)
+    if args.out is not None:
+        check_writable(args.out, argument="--out", suffixes=(".npz",))
+    if args.plot is not None:
+        check_writable(args.plot, argument="--plot", suffixes=PLOT_SUFFIXES)
+    t_eval = np.linspace(0.0, args.t_final, args.samples)
+    traj = simulate(
+        params,
+        flock,
+        args.t_final,
+        frame=args.frame,
+        t_eval=t_eval,
+        rtol=args.rtol,
+        atol=args.atol,
+        method=args.method,
+        escape_radius=args.escape_radius,
+        stop_on_escape=args.stop_on_escape,
+    )
+    if args.out is not None:
+        traj.save(args.out, command=current_command())
+    if args.plot is not None:
+        from ..plotting import save_figure
+
+        save_figure(traj.plot(frame=args.frame), args.plot)
+    if args.json:
+        emit_json(traj.summary())
+    else:
+        _print_human(traj, args)
+    return 0
+
+
+def _print_human(traj, args) -> None:
+    p = traj.params
+    law = "circle law (k1 = 0)" if p.is_circle_law else f"spiral law (k1 = {p.k1:g})"
+    w = sys.stdout.write
+    w(f"herdkit simulate: {law}, k = {p.k:g}, omega = {p.omega:g}, R = {p.R:g}\n")
+    w(f"  {traj.n_evaders} evader(s); leader = evader {traj.leader}, kappa = {traj.kappa:.6g}\n")
+    w(f"  status: {traj.status.value} - {traj.message}\n")
+    w(f"  t_end = {traj.t[-1]:g}; final pursuer radius = {traj.final_pursuer_radius:.6g}\n")
+    show = min(traj.n_evaders, 10)
+    for i in range(show):
+        w(f"  evader {i}: r = {traj.final_radii[i]:.6g}, psi = {traj.final_psi[i]:.6g}\n")
+    if traj.n_evaders > show:
+        w(f"  ... {traj.n_evaders - show} more (use --json for all)\n")
+    w(f"  pursuer path length = {traj.pursuer_path_length:.6g}, max speed = {traj.pursuer_max_speed:.6g}\n")
+    for e in traj.events[:10]:
+        w(f"  event: {e.kind} of evader {e.evader} at t = {e.t:g} ({e.rule})\n")
+    if args.out is not None:
+        w(f"  saved {args.out} (+ {args.out.with_suffix('.json').name})\n")
+    if args.plot is not None:
+        w(f"  plotted {args.plot}\n")

@@ -1,0 +1,71 @@
+"""Drawing result objects with Matplotlib. Nothing here computes science."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = ["plot_trajectory", "save_figure"]
+
+_FRAME_LABELS = {
+    "xy": ("x", "y"),
+    "uv": ("u", "v"),
+    "polar": ("r", "phi"),
+    "rpsi": ("r", "psi"),
+}
+
+
+def _axes(ax):
+    if ax is not None:
+        return ax.figure, ax
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.0, 6.0), layout="constrained")
+    return fig, fig.add_subplot()
+
+
+def plot_trajectory(traj, frame: str = "xy", ax=None, *, max_paths: int = 200, title: str | None = None) -> Any:
+    """Evader paths (start ○, end ●), the pursuer path, and the target ✕, in ``frame``.
+
+    In ``uv`` the pursuer path is a segment of the u-axis (it moves radially only).
+    At most ``max_paths`` evader paths are drawn (evenly chosen); every final
+    position is drawn. Returns the Matplotlib figure.
+    """
+    if frame not in _FRAME_LABELS:
+        raise ValueError(f"`frame` must be one of {', '.join(_FRAME_LABELS)}, got {frame!r}.")
+    fig, ax = _axes(ax)
+    ev = traj.positions(frame)
+    pp = traj.pursuer_positions(frame)
+    n = ev.shape[1]
+    show = np.unique(np.linspace(0, n - 1, min(n, max_paths)).round().astype(int))
+    cmap = fig.colormaps["viridis"] if hasattr(fig, "colormaps") else None
+    for j, i in enumerate(show):
+        color = "tab:red" if i == traj.leader else (cmap(j / max(len(show) - 1, 1)) if cmap else "tab:purple")
+        ax.plot(ev[:, i, 0], ev[:, i, 1], lw=0.8, color=color, alpha=0.9 if n <= 20 else 0.5)
+    ax.plot(pp[:, 0], pp[:, 1], lw=0.8, color="tab:blue", alpha=0.7, label="pursuer")
+    ax.plot(ev[0, :, 0], ev[0, :, 1], "o", mfc="none", color="k", ms=4, label="evaders at t=0")
+    ax.plot(ev[-1, :, 0], ev[-1, :, 1], "o", color="k", ms=3, label=f"evaders at t={traj.t[-1]:g}")
+    ax.plot(pp[-1, 0], pp[-1, 1], "s", color="tab:blue", ms=5)
+    if frame in ("xy", "uv"):
+        ax.plot([0.0], [0.0], "x", color="k", ms=8, label="target")
+        ax.set_aspect("equal")
+    xl, yl = _FRAME_LABELS[frame]
+    ax.set_xlabel(xl)
+    ax.set_ylabel(yl)
+    p = traj.params
+    law = "circle law" if p.is_circle_law else f"spiral law, k1={p.k1:g}"
+    ax.set_title(title or f"{law}: k={p.k:g}, omega={p.omega:g}, R={p.R:g}; {traj.status.value}")
+    ax.legend(loc="best", fontsize="small")
+    return fig
+
+
+def save_figure(fig, path, *, dpi: int = 120) -> None:
+    """Save atomically: a temporary file beside ``path`` renamed into place."""
+    from pathlib import Path
+
+    from ._io import atomic_write
+
+    p = Path(path)
+    fmt = p.suffix.lstrip(".").lower()
+    atomic_write(p, lambda fh: fig.savefig(fh, format=fmt, dpi=dpi))

@@ -1,0 +1,258 @@
+"""The result of a simulation: :class:`Trajectory`, its events and status."""
+
+from __future__ import annotations
+
+import enum
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import frames
+from ._io import load_npz_with_sidecar, save_npz_with_sidecar
+from .dynamics import pursuer_velocity_xy
+from .params import HerdingParams
+
+__all__ = ["Status", "Event", "Trajectory"]
+
+Array = NDArray[np.float64]
+
+
+class Status(str, enum.Enum):
+    """How a simulation ended.
+
+    ``COMPLETED``
+        The integration reached ``t_final``; no evader collided or escaped.
+    ``ESCAPED``
+        At least one evader escaped (see :class:`Event`); the run either went on to
+        ``t_final`` with the others or stopped, as the message says.
+    ``COLLISION``
+        An evader came within ``collision_distance`` of the pursuer, where the model
+        is singular; the run stopped there.
+    ``FAILED``
+        The integrator failed (its message is repeated); the trajectory ends at the
+        last good sample.
+    """
+
+    COMPLETED = "completed"
+    ESCAPED = "escaped"
+    COLLISION = "collision"
+    FAILED = "failed"
+
+
+@dataclass(frozen=True)
+class Event:
+    """A collision or escape of one evader at time ``t``.
+
+    ``kind`` is ``"collision"`` or ``"escape"``; ``evader`` is the index in the flock
+    as given; ``rule`` says which test fired (for escapes: ``"outside-circle"``, the
+    circle-law proof r ≥ R ⇒ ṙ > 0 for ever, or ``"escape-radius"``, the documented
+    radius bound).
+    """
+
+    kind: str
+    evader: int
+    t: float
+    rule: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, "evader": self.evader, "t": self.t, "rule": self.rule}
+
+
+@dataclass
+class Trajectory:
+    """Evader and pursuer motion from :func:`herdkit.simulate`.
+
+    Attributes
+    ----------
+    t : ndarray, shape (T,)
+        Sample times (the requested ``t_eval`` up to the stop, plus the stop time
+        if the run stopped early).
+    evaders : ndarray, shape (T, n, 2)
+        Evader positions in the inertial xy frame.
+    pursuer : ndarray, shape (T, 2)
+        Pursuer positions in the inertial xy frame.
+    path_length : ndarray, shape (T,)
+        Distance travelled by the pursuer since t = 0 (integrated with the state).
+    params : HerdingParams
+    kappa : float
+        κ = r0(0), the initial radius of the leader.
+    leader : int
+        Index of the leader (the initially farthest evader; the paper's evader 0).
+    status : Status
+    message : str
+    events : tuple of Event
+    t_final : float
+        The requested final time (``t[-1]`` may be earlier if the run stopped).
+    info : dict
+        Integration settings and counters: frame, method, rtol, atol, nfev,
+        collision_distance, escape_radius.
+    """
+
+    t: Array
+    evaders: Array
+    pursuer: Array
+    path_length: Array
+    params: HerdingParams
+    kappa: float
+    leader: int
+    status: Status
+    message: str
+    events: tuple[Event, ...]
+    t_final: float
+    info: dict[str, Any] = field(default_factory=dict)
+
+    # ----------------------------------------------------------------- frames
+    @property
+    def n_evaders(self) -> int:
+        return int(self.evaders.shape[1])
+
+    def positions(self, frame: str = "xy") -> Array:
+        """Evader positions, shape (T, n, 2), in ``frame`` (``xy``, ``polar``, ``uv``, ``rpsi``)."""
+        return frames.convert(self.evaders, "xy", frame, self.t[:, None], self.params.omega)
+
+    def pursuer_positions(self, frame: str = "xy") -> Array:
+        """Pursuer positions, shape (T, 2), in ``frame``; in ``uv`` they lie on the u-axis."""
+        return frames.convert(self.pursuer, "xy", frame, self.t, self.params.omega)
+
+    # ---------------------------------------------------------------- metrics
+    @property
+    def radii(self) -> Array:
+        """Evader radii r_i(t), shape (T, n)."""
+        return np.hypot(self.evaders[..., 0], self.evaders[..., 1])
+
+    @property
+    def pursuer_radius(self) -> Array:
+        """Pursuer radius R e^{k1 (r0(t) − κ)}, shape (T,)."""
+        return np.hypot(self.pursuer[:, 0], self.pursuer[:, 1])
+
+    @property
+    def final_radii(self) -> Array:
+        return self.radii[-1]
+
+    @property
+    def final_psi(self) -> Array:
+        """ψ_i = φ_i − ωt at the last sample, in (−π, π]."""
+        return self.positions("rpsi")[-1, :, 1]
+
+    @property
+    def final_pursuer_radius(self) -> float:
+        return float(self.pursuer_radius[-1])
+
+    def time_within(self, radius: float) -> float | None:
+        """Earliest sample time after which every evader stays within ``radius`` of the target.
+
+        Judged on the output samples ``t`` up to the end of the run; ``None`` if some
+        evader is outside ``radius`` at the last sample.
+        """
+        if not np.isfinite(radius) or radius <= 0:
+            raise ValueError(f"`radius` must be positive and finite, got {radius}.")
+        outside = np.any(self.radii > radius, axis=1)
+        if outside[-1]:
+            return None
+        if not outside.any():
+            return float(self.t[0])
+        last_out = int(np.flatnonzero(outside)[-1])
+        return float(self.t[last_out + 1])
+
+    def pursuer_velocity(self) -> Array:
+        """Inertial pursuer velocity at the samples, shape (T, 2)."""
+        uv = frames.xy_to_uv(self.evaders, self.t[:, None], self.params.omega)
+        return pursuer_velocity_xy(self.t, uv, self.params, self.kappa, self.leader)
+
+    @property
+    def pursuer_speed(self) -> Array:
+        """Pursuer speed |ṗ| at the samples, shape (T,)."""
+        vel = self.pursuer_velocity()
+        return np.hypot(vel[:, 0], vel[:, 1])
+
+    @property
+    def pursuer_max_speed(self) -> float:
+        """Largest pursuer speed over the output samples."""
+        return float(np.max(self.pursuer_speed))
+
+    @property
+    def pursuer_path_length(self) -> float:
+        """Total distance travelled by the pursuer over the run."""
+        return float(self.path_length[-1])
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready summary (the ``herdkit simulate --json`` object)."""
+        return {
+            "status": self.status.value,
+            "message": self.message,
+            "params": self.params.to_dict(),
+            "kappa": self.kappa,
+            "leader": self.leader,
+            "n_evaders": self.n_evaders,
+            "t_final": self.t_final,
+            "t_end": float(self.t[-1]),
+            "final_radii": self.final_radii.tolist(),
+            "final_psi": self.final_psi.tolist(),
+            "final_pursuer_radius": self.final_pursuer_radius,
+            "pursuer_path_length": self.pursuer_path_length,
+            "pursuer_max_speed": self.pursuer_max_speed,
+            "events": [e.to_dict() for e in self.events],
+            "integration": {k: v for k, v in self.info.items()},
+        }
+
+    # -------------------------------------------------------------- save/load
+    def save(self, path: str | os.PathLike, *, command: str | None = None) -> Path:
+        """Save as ``path`` (.npz, no pickles) plus a JSON sidecar beside it."""
+        arrays = {
+            "t": self.t,
+            "evaders": self.evaders,
+            "pursuer": self.pursuer,
+            "path_length": self.path_length,
+            "event_kind": np.array([e.kind for e in self.events], dtype="U16"),
+            "event_evader": np.array([e.evader for e in self.events], dtype=np.int64),
+            "event_t": np.array([e.t for e in self.events], dtype=float),
+            "event_rule": np.array([e.rule for e in self.events], dtype="U32"),
+        }
+        meta = {
+            "kind": "trajectory",
+            "params": self.params.to_dict(),
+            "kappa": self.kappa,
+            "leader": self.leader,
+            "status": self.status.value,
+            "message": self.message,
+            "t_final": self.t_final,
+            "events": [e.to_dict() for e in self.events],
+            "info": self.info,
+        }
+        return save_npz_with_sidecar(path, arrays, meta, command=command)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "Trajectory":
+        """Load a trajectory written by :meth:`save`."""
+        arrays, meta = load_npz_with_sidecar(path)
+        if meta.get("kind") != "trajectory":
+            raise ValueError(f"{str(path)!r} is not a herdkit trajectory file.")
+        events = tuple(
+            Event(str(k), int(i), float(t), str(r))
+            for k, i, t, r in zip(arrays["event_kind"], arrays["event_evader"], arrays["event_t"], arrays["event_rule"])
+        )
+        return cls(
+            t=arrays["t"],
+            evaders=arrays["evaders"],
+            pursuer=arrays["pursuer"],
+            path_length=arrays["path_length"],
+            params=HerdingParams.from_dict(meta["params"]),
+            kappa=float(meta["kappa"]),
+            leader=int(meta["leader"]),
+            status=Status(meta["status"]),
+            message=str(meta["message"]),
+            events=events,
+            t_final=float(meta["t_final"]),
+            info=dict(meta.get("info", {})),
+        )
+
+    # ------------------------------------------------------------------ plot
+    def plot(self, frame: str = "xy", ax=None, **kwargs):
+        """Draw evader paths, pursuer path and target in ``frame``; see :func:`herdkit.plotting.plot_trajectory`."""
+        from .plotting import plot_trajectory
+
+        return plot_trajectory(self, frame=frame, ax=ax, **kwargs)
