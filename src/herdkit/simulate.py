@@ -104,7 +104,9 @@ def simulate(
         Any explicit or implicit ``solve_ivp`` method; default DOP853.
     collision_distance : float, optional
         An evader closer than this to the pursuer has collided (the model is
-        singular there) and the run stops. Default 1e-6 · R.
+        singular there) and the run stops. Default 1e-3 · R: the approach to a
+        collision is a finite-time singularity (d³ ∝ t* − t), so much smaller
+        distances fall below the time resolution of double precision.
     escape_radius : float, optional
         Spiral law only: the radius at which an evader is declared escaped (see
         :func:`escape_bound`). Under the circle law escape is proved at r ≥ R.
@@ -142,7 +144,7 @@ def simulate(
     atol = _positive("atol", atol)
     if max_step != np.inf:
         max_step = _positive("max_step", max_step)
-    delta = 1e-6 * params.R if collision_distance is None else _positive("collision_distance", collision_distance)
+    delta = 1e-3 * params.R if collision_distance is None else _positive("collision_distance", collision_distance)
     if t_eval is None:
         samples = np.linspace(0.0, t_final, DEFAULT_SAMPLES)
     else:
@@ -255,7 +257,8 @@ def simulate(
             out_y.append(sol.y[:, good])
             if sol.status == -1 or not good.all():
                 status = Status.FAILED
-                message = f"The integrator failed: {sol.message}"
+                t_last = float(sol.t[good][-1]) if good.any() else t0
+                message = f"The integrator failed after t = {t_last:g}: {sol.message}"
                 break
             if sol.status == 0:
                 break

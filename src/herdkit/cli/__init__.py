@@ -9,6 +9,7 @@ sentence; :func:`main` prints it to stderr and exits with status 2, no traceback
 from __future__ import annotations
 
 import importlib
+import shlex
 import sys
 
 from ._common import HerdkitParser
@@ -40,7 +41,11 @@ def main(argv: list[str] | None = None) -> int:
 
     args_in = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    args = parser.parse_args(merge_negative_pairs(args_in))
+    try:
+        args = parser.parse_args(merge_negative_pairs(args_in))
+    except SystemExit as exc:  # argparse: --help (0) or a usage error (2), already printed
+        return int(exc.code or 0)
+    args.command_line = shlex.join(["herdkit", *args_in])
     try:
         return int(args.run(args) or 0)
     except (ValueError, TypeError) as exc:

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._io import check_writable, current_command
+from .._io import check_writable
 from ..simulate import simulate
 from ._common import add_law_arguments, emit_json, params_from_args, point, positive_int, positive_real, real
 
@@ -123,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
         stop_on_escape=args.stop_on_escape,
     )
     if args.out is not None:
-        traj.save(args.out, command=current_command())
+        traj.save(args.out, command=args.command_line)
     if args.plot is not None:
         from ..plotting import save_figure
 
