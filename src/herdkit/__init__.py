@@ -13,6 +13,18 @@ from ._version import __version__
 from .params import HerdingParams, as_flock, kappa_of, leader_of
 from .simulate import escape_bound, simulate
 from .trajectory import Event, Status, Trajectory
+from .equilibria import (
+    Condition,
+    Equilibrium,
+    EquilibriumReport,
+    common_equilibrium,
+    conditions,
+    equilibria,
+    equilibrium_report,
+    follower_equilibria,
+)
+from .stability import Stability, TheoryReport, flock_jacobian, stability, theory_report
+from .design import Design, design_circle_rate, design_omega, omega_limit_table, simulated_pursuer_speed
 
 __all__ = [
     "__version__",
@@ -25,6 +37,24 @@ __all__ = [
     "Trajectory",
     "Event",
     "Status",
+    "Condition",
+    "Equilibrium",
+    "EquilibriumReport",
+    "conditions",
+    "equilibria",
+    "equilibrium_report",
+    "follower_equilibria",
+    "common_equilibrium",
+    "Stability",
+    "TheoryReport",
+    "stability",
+    "theory_report",
+    "flock_jacobian",
+    "Design",
+    "design_omega",
+    "design_circle_rate",
+    "omega_limit_table",
+    "simulated_pursuer_speed",
     "dynamics",
     "frames",
 ]

@@ -1,0 +1,89 @@
+"""``herdkit equilibrium``: the paper's conditions, every equilibrium and its stability."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..stability import theory_report
+from ._common import add_law_arguments, emit_json, params_from_args, positive_real
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "equilibrium",
+        help="equilibria, their stability and the paper's conditions",
+        description=(
+            "Find every equilibrium (r*, psi*) of the farthest evader in the rotating frame "
+            "(roots of r^3 - R^2 e^(2 k1 (r - kappa)) r + k/omega = 0), the pursuer's limit radius, "
+            "the eigenvalues of J1 (farthest evader) and J2 (followers), and evaluate the paper's "
+            "sufficient conditions. Parameters outside the conditions are analysed, not refused."
+        ),
+    )
+    add_law_arguments(p)
+    p.add_argument(
+        "--kappa",
+        type=positive_real,
+        default=None,
+        help="kappa = r0(0), initial radius of the farthest evader; required when k1 > 0, ignored when k1 = 0",
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(run=run)
+
+
+def kappa_from_args(args: argparse.Namespace) -> float | None:
+    """--kappa, required for the spiral law."""
+    if args.k1 > 0.0 and args.kappa is None:
+        raise ValueError(
+            "`--kappa` is required for the spiral law (k1 > 0): give the initial radius of the "
+            "farthest evader, e.g. --kappa 1."
+        )
+    return args.kappa
+
+
+def run(args: argparse.Namespace) -> int:
+    params = params_from_args(args)
+    kappa = kappa_from_args(args)
+    report = theory_report(params, kappa)
+    if args.json:
+        emit_json(report.to_dict())
+    else:
+        _print_human(report)
+    return 0
+
+
+def _fmt_eigs(lam) -> str:
+    parts = []
+    for z in lam:
+        if abs(z.imag) > 0.0:
+            parts.append(f"{z.real:.6g} {'+' if z.imag >= 0 else '-'} {abs(z.imag):.6g}i")
+        else:
+            parts.append(f"{z.real:.6g}")
+    return ", ".join(parts)
+
+
+def _print_human(report) -> None:
+    p = report.params
+    w = sys.stdout.write
+    law = "circle law (k1 = 0)" if p.is_circle_law else f"spiral law (k1 = {p.k1:g})"
+    kappa = "" if report.kappa is None else f", kappa = {report.kappa:g}"
+    w(f"herdkit equilibrium: {law}, k = {p.k:g}, omega = {p.omega:g}, R = {p.R:g}{kappa}\n")
+    w("conditions (reported, not enforced):\n")
+    for c in report.conditions.values():
+        if not c.applies:
+            continue
+        value = "n/a" if c.value is None else f"{c.value:.6g}"
+        bound = "n/a" if c.bound is None else f"{c.bound:.6g}"
+        w(f"  {c.statement:<36s} value {value:>10s}  bound {bound:>10s}  {'holds' if c.holds else 'FAILS'}\n")
+    if not report.equilibria:
+        w(f"{report.reason}\n")
+        return
+    w(f"{len(report.equilibria)} equilibri{'um' if len(report.equilibria) == 1 else 'a'}:\n")
+    for eq, st in zip(report.equilibria, report.stabilities):
+        label = f" [{eq.label}]" if eq.label else ""
+        double = " (double root)" if eq.multiplicity == 2 else ""
+        w(f"  r* = {eq.r:.6g}, psi* = {eq.psi:.6g} (u, v) = ({eq.u:.6g}, {eq.v:.6g}), R* = {eq.pursuer_radius:.6g}{label}{double}\n")
+        w(f"    farthest evader: {st.kind} {st.detail if st.detail != st.kind else ''}".rstrip())
+        w(f"; eigenvalues {_fmt_eigs(st.eigenvalues)}; rate {st.rate:.6g}\n")
+        if not p.is_circle_law:
+            w(f"    followers: {st.follower_kind}; eigenvalues {_fmt_eigs(st.follower_eigenvalues)}; rate {st.follower_rate:.6g}\n")

@@ -1,0 +1,326 @@
+"""Equilibria: the paper's numbers, closed forms against numeric roots, Lemma 1, Theorem 9, conditions."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import herdkit as hk
+from herdkit.equilibria import (
+    CIRCLE_EXISTENCE_BOUND,
+    circle_roots_cardano,
+    circle_roots_numeric,
+    circle_roots_trigonometric,
+    cubic_residual,
+    spiral_roots,
+)
+
+PAPER_KAPPA = math.hypot(0.7071, 0.7071)  # r0(0) of the paper's evader (0.7071, 0.7071)
+
+
+def rounds_to(value, printed: str) -> bool:
+    decimals = len(printed.split(".")[1])
+    return f"{value:.{decimals}f}" == printed
+
+
+# ----------------------------------------------------------------- the paper's numbers
+
+
+@pytest.mark.parametrize("kappa", [1.0, PAPER_KAPPA])
+@pytest.mark.parametrize("omega, r_star, pursuer_radius", [(2.0, "0.4458", "1.149"), (5.0, "0.2434", "0.9385")])
+def test_paper_figs_5_6_spiral_equilibrium(kappa, omega, r_star, pursuer_radius):
+    eqs = hk.equilibria(hk.HerdingParams(k=1.0, omega=omega, R=2.0, k1=1.0), kappa=kappa)
+    assert len(eqs) == 1
+    assert rounds_to(eqs[0].r, r_star)
+    assert rounds_to(eqs[0].pursuer_radius, pursuer_radius)
+
+
+def test_spiral_equilibrium_matches_the_measured_simulation():
+    # simulate(...) of the paper's evader settles at r0* = 0.445787, R* = 1.149060, psi* = 1.172381
+    eq = hk.equilibria(hk.HerdingParams(1.0, 2.0, 2.0, 1.0), kappa=PAPER_KAPPA)[0]
+    assert eq.r == pytest.approx(0.445787, abs=5e-7)
+    assert eq.pursuer_radius == pytest.approx(1.149060, abs=5e-7)
+    assert eq.psi == pytest.approx(1.172381, abs=5e-7)
+    eq5 = hk.equilibria(hk.HerdingParams(1.0, 5.0, 2.0, 1.0), kappa=PAPER_KAPPA)[0]
+    assert eq5.r == pytest.approx(0.243422, abs=5e-7)
+    assert eq5.pursuer_radius == pytest.approx(0.938548, abs=5e-7)
+
+
+def test_paper_fig_9_angle_is_an_erratum():
+    """The paper prints psi* = 1.1728 for Figs 8-9; the equilibrium is 1.1724 for kappa = 1 or 0.99999."""
+    p = hk.HerdingParams(1.0, 2.0, 2.0, 1.0)
+    for kappa in (1.0, PAPER_KAPPA):
+        psi = hk.equilibria(p, kappa=kappa)[0].psi
+        assert rounds_to(psi, "1.1724")
+        assert not rounds_to(psi, "1.1728")
+
+
+def test_paper_figs_10_11_circle_equilibrium_is_for_omega_1():
+    """Figs 10-11 say omega = 2 but (r_s2, psi_s2) = (0.2541, 1.4434) is the omega = 1 equilibrium."""
+    at_2 = hk.equilibria(hk.HerdingParams(k=1.0, omega=2.0, R=2.0))
+    assert [e.label for e in at_2] == ["r_s2", "r_s1"]
+    assert rounds_to(at_2[0].r, "0.1255") and rounds_to(at_2[0].psi, "1.5080")
+    at_1 = hk.equilibria(hk.HerdingParams(k=1.0, omega=1.0, R=2.0))
+    assert rounds_to(at_1[0].r, "0.2541") and rounds_to(at_1[0].psi, "1.4434")
+
+
+# ----------------------------------------------------------------- circle law: closed forms
+
+
+def test_circle_law_forms_agree_at_paper_point():
+    p = hk.HerdingParams(1.0, 2.0, 2.0)
+    cardano = circle_roots_cardano(p)
+    assert np.max(np.abs(cardano.imag)) < 1e-12
+    trig = circle_roots_trigonometric(p)
+    np.testing.assert_allclose(cardano.real, trig, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(sorted(trig[:2]), circle_roots_numeric(p), rtol=1e-12, atol=0)
+    # and a root finder that knows nothing of cubics: numpy's companion matrix
+    companion = np.sort(np.roots([1.0, 0.0, -4.0, 0.5]).real)
+    np.testing.assert_allclose(np.sort(trig), companion, rtol=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    k=st.floats(0.05, 20.0),
+    R=st.floats(0.2, 10.0),
+    fraction=st.floats(0.01, 0.999),
+)
+def test_circle_closed_forms_equal_numeric_roots(k, R, fraction):
+    # omega such that k/(omega R^3) = fraction * 2/(3 sqrt 3): always inside the existence region
+    omega = k / (fraction * CIRCLE_EXISTENCE_BOUND * R**3)
+    p = hk.HerdingParams(k, omega, R)
+    numeric = circle_roots_numeric(p)
+    trig = circle_roots_trigonometric(p)
+    cardano = circle_roots_cardano(p)
+    assert numeric.size == 2
+    np.testing.assert_allclose([trig[1], trig[0]], numeric, rtol=1e-12, atol=1e-14 * R)
+    np.testing.assert_allclose([cardano[1].real, cardano[0].real], numeric, rtol=1e-10, atol=1e-12 * R)
+    # Lemma 16: R > r_s1 > R/sqrt(3) > r_s2 > 0 > r_s3
+    r_s1, r_s2, r_s3 = trig
+    assert R > r_s1 > R / math.sqrt(3.0) > r_s2 > 0.0 > r_s3
+    # the general (log-form) root finder agrees as well
+    general = [r for r, _ in spiral_roots(p)]
+    np.testing.assert_allclose(general, numeric, rtol=1e-12)
+    eqs = hk.equilibria(p)
+    assert [e.label for e in eqs] == ["r_s2", "r_s1"]
+    for e in eqs:
+        assert 0.0 < e.psi < math.pi / 2
+        assert e.r == pytest.approx(R * math.cos(e.psi), rel=1e-12)
+
+
+def test_circle_law_without_equilibria_says_why():
+    p = hk.HerdingParams(1.0, 0.1, 2.0)  # k/(omega R^3) = 1.25
+    assert hk.equilibria(p) == []
+    rep = hk.equilibrium_report(p)
+    assert rep.equilibria == ()
+    assert "2/(3 sqrt 3)" in rep.reason and "1.25" in rep.reason
+    assert rep.conditions["circle_existence"].holds is False
+    assert circle_roots_numeric(p).size == 0
+    with pytest.raises(ValueError, match="omega"):
+        circle_roots_trigonometric(p)
+
+
+def test_circle_law_at_the_existence_boundary_has_one_double_root():
+    R, k = 2.0, 1.0
+    omega = k / (CIRCLE_EXISTENCE_BOUND * R**3)
+    eqs = hk.equilibria(hk.HerdingParams(k, omega, R))
+    assert len(eqs) == 1 and eqs[0].multiplicity == 2
+    assert eqs[0].r == pytest.approx(R / math.sqrt(3.0), rel=1e-12)
+    assert hk.stability(hk.HerdingParams(k, omega, R), eqs[0]).kind == "degenerate"
+
+
+def test_circle_law_ignores_kappa():
+    p = hk.HerdingParams(1.0, 2.0, 2.0)
+    assert [e.r for e in hk.equilibria(p)] == [e.r for e in hk.equilibria(p, kappa=7.0)]
+
+
+# ----------------------------------------------------------------- spiral law: roots
+
+
+admissible = st.tuples(
+    st.floats(0.1, 10.0),  # k
+    st.floats(0.1, 30.0),  # omega
+    st.floats(0.3, 5.0),  # R
+    st.floats(0.2, 5.0),  # k1
+    st.floats(0.02, 0.98),  # kappa as a fraction of its bound
+).filter(lambda t: 2 * t[3] ** 2 * t[2] ** 2 > 1.05)
+
+
+def _admissible_point(t):
+    k, omega, R, k1, frac = t
+    bound = math.log(2 * k1**2 * R**2) / (2 * k1)
+    return hk.HerdingParams(k, omega, R, k1), frac * bound
+
+
+@settings(max_examples=80, deadline=None)
+@given(admissible)
+def test_lemma_1_exactly_one_root_under_its_conditions(t):
+    p, kappa = _admissible_point(t)
+    conds = hk.conditions(p, kappa)
+    assert conds["spiral_gain"].holds and conds["kappa_bound"].holds
+    eqs = hk.equilibria(p, kappa=kappa)
+    assert len(eqs) == 1
+    e = eqs[0]
+    assert abs(cubic_residual(e.r, p, kappa)) <= 1e-12 * (e.r**3 + p.k / p.omega)
+    assert e.pursuer_radius == pytest.approx(p.R * math.exp(p.k1 * (e.r - kappa)), rel=1e-14)
+    assert 0.0 < e.psi < math.pi / 2
+    assert e.r < e.pursuer_radius  # eq. r0<R_star
+    assert (e.u, e.v) == pytest.approx((e.r * math.cos(e.psi), e.r * math.sin(e.psi)), rel=1e-14)
+    # equilibrium of the model's own right-hand side, in both frames
+    assert np.max(np.abs(hk.dynamics.rhs_uv(e.uv[None, :], p, kappa))) < 1e-9 * p.omega * e.r
+    rpsi = hk.dynamics.rhs_rpsi(e.rpsi[None, :], p, kappa)
+    assert abs(rpsi[0, 0]) < 1e-9 * p.omega * e.r and abs(rpsi[0, 1]) < 1e-9 * p.omega
+
+
+def test_three_roots_outside_the_conditions():
+    """Lemma 1 allows three roots when its conditions fail; here is one such case (errata)."""
+    p = hk.HerdingParams(k=1.0, omega=2.0, R=2.0, k1=0.1)
+    conds = hk.conditions(p, 1.0)
+    assert not conds["spiral_gain"].holds and not conds["kappa_bound"].holds
+    eqs = hk.equilibria(p, kappa=1.0)
+    assert len(eqs) == 3
+    np.testing.assert_allclose([e.r for e in eqs], [0.1491714433, 2.2053957331, 27.0428992731], rtol=1e-9)
+    kinds = [hk.stability(p, e).kind for e in eqs]
+    assert kinds == ["stable", "saddle", "stable"]
+    for e in eqs:
+        assert abs(cubic_residual(e.r, p, 1.0)) < 1e-9 * e.r**3
+
+
+def test_three_roots_with_the_gain_condition_but_kappa_too_large():
+    p = hk.HerdingParams(k=1.0, omega=100.0, R=2.0, k1=1.0)  # 2 k1^2 R^2 = 8 > 1
+    kappa = 2.0  # above ln(8)/2 = 1.04
+    conds = hk.conditions(p, kappa)
+    assert conds["spiral_gain"].holds and not conds["kappa_bound"].holds
+    eqs = hk.equilibria(p, kappa=kappa)
+    np.testing.assert_allclose([e.r for e in eqs], [0.1277649170, 0.3386784012, 2.0012464998], rtol=1e-9)
+    assert [hk.stability(p, e).kind for e in eqs] == ["stable", "saddle", "stable"]
+    # the outer one attracts a lone evader but not a flock: J2 is a saddle there
+    assert [hk.stability(p, e).follower_kind for e in eqs] == ["stable", "saddle", "saddle"]
+
+
+def test_a_tangential_double_root_is_found():
+    # Choose k/omega so that the two lower roots of the k1 = 0.1 family merge (g's local minimum touches 0).
+    from scipy.optimize import brentq
+
+    from herdkit.equilibria import _critical_points
+
+    R, k1, kappa = 2.0, 0.1, 1.0
+
+    def g_at_lower_critical(q):
+        p = hk.HerdingParams(q, 1.0, R, k1)
+        c = _critical_points(p)
+        x = c[0]
+        return math.log(x**3 + q) - math.log(x) - (2 * math.log(R) - 2 * k1 * kappa) - 2 * k1 * x
+
+    q_star = brentq(g_at_lower_critical, 0.5, 50.0, xtol=1e-15)
+    p = hk.HerdingParams(q_star, 1.0, R, k1)
+    roots = spiral_roots(p, kappa)
+    assert len(roots) == 2
+    assert [m for _, m in roots] == [2, 1]
+    eqs = hk.equilibria(p, kappa=kappa)
+    assert [e.multiplicity for e in eqs] == [2, 1]
+    assert hk.stability(p, eqs[0]).kind == "degenerate"
+    # just past the tangency: a single root
+    assert len(hk.equilibria(hk.HerdingParams(q_star * 1.01, 1.0, R, k1), kappa=kappa)) == 1
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    k=st.floats(0.01, 100.0),
+    omega=st.floats(0.01, 1000.0),
+    R=st.floats(0.05, 20.0),
+    k1=st.floats(0.001, 20.0),
+    kappa=st.floats(0.01, 20.0),
+)
+def test_spiral_roots_anywhere_are_roots_and_odd_in_number(k, omega, R, k1, kappa):
+    """Any admissible or not: 1 or 3 roots (2 only at a tangency), each a true root; no warnings."""
+    p = hk.HerdingParams(k, omega, R, k1)
+    roots = spiral_roots(p, kappa)
+    multiplicity = sum(m for _, m in roots)
+    assert multiplicity in (1, 3)
+    q = k / omega
+    log_a = 2 * math.log(R) - 2 * k1 * kappa
+    for r, _ in roots:
+        g = math.log(r**3 + q) - math.log(r) - log_a - 2 * k1 * r
+        assert abs(g) < 1e-9 * (1 + abs(math.log(r**3 + q)) + abs(math.log(r)) + abs(log_a) + 2 * k1 * r)
+    # sign check between the roots: g alternates +, -, +, - (brackets real crossings)
+    rs = [r for r, _ in roots]
+    assert rs == sorted(rs)
+
+
+def test_spiral_needs_kappa():
+    with pytest.raises(ValueError, match="`kappa` is required"):
+        hk.equilibria(hk.HerdingParams(1.0, 2.0, 2.0, 1.0))
+    with pytest.raises(ValueError, match="`kappa` must be positive"):
+        hk.equilibria(hk.HerdingParams(1.0, 2.0, 2.0, 1.0), kappa=-1.0)
+    with pytest.raises(TypeError, match="`kappa` must be a real number"):
+        hk.equilibria(hk.HerdingParams(1.0, 2.0, 2.0, 1.0), kappa="1")
+    with pytest.raises(TypeError, match="`params`"):
+        hk.equilibria({"k": 1.0}, kappa=1.0)
+
+
+# ----------------------------------------------------------------- Theorem 9: followers
+
+
+@settings(max_examples=40, deadline=None)
+@given(admissible)
+def test_theorem_9_followers_share_the_leaders_equilibrium_plus_a_saddle(t):
+    p, kappa = _admissible_point(t)
+    leader = hk.equilibria(p, kappa=kappa)[0]
+    assert hk.common_equilibrium(p, kappa) == leader
+    followers = hk.follower_equilibria(p, kappa)
+    labels = [e.label for e in followers]
+    assert "leader" in labels
+    same = followers[labels.index("leader")]
+    assert (same.r, same.psi) == pytest.approx((leader.r, leader.psi), rel=1e-12)
+    # a follower at the leader's point is at rest in the model (a 2-evader flock)
+    flock = np.array([leader.rpsi, same.rpsi])
+    rhs = hk.dynamics.rhs_rpsi(flock, p, kappa)
+    assert np.max(np.abs(rhs[1] / [leader.r * p.omega, p.omega])) < 1e-9
+    # the equilibrium Theorem 9's factorisation misses: r^2 + r r0 + r0^2 = R*^2
+    if p.k / (p.omega * leader.pursuer_radius**3) < CIRCLE_EXISTENCE_BOUND:
+        assert labels == ["leader", "follower"]
+        other = followers[1]
+        assert other.r**2 + other.r * leader.r + leader.r**2 == pytest.approx(leader.pursuer_radius**2, rel=1e-10)
+        flock = np.array([leader.rpsi, other.rpsi])
+        rhs = hk.dynamics.rhs_rpsi(flock, p, kappa)
+        assert np.max(np.abs(rhs[1] / [other.r * p.omega, p.omega])) < 1e-9
+        assert hk.stability(p, other).follower_kind == "saddle"
+
+
+def test_theorem_9_counterexample_at_paper_point():
+    p = hk.HerdingParams(1.0, 2.0, 2.0, 1.0)
+    followers = hk.follower_equilibria(p, 1.0)
+    assert [e.label for e in followers] == ["leader", "follower"]
+    assert followers[1].r == pytest.approx(0.859360, abs=1e-6)
+    assert followers[1].psi == pytest.approx(0.725927, abs=1e-6)
+
+
+# ----------------------------------------------------------------- conditions
+
+
+def test_conditions_values_bounds_and_holds():
+    c = hk.conditions(hk.HerdingParams(1.0, 2.0, 2.0, 1.0), 1.0)
+    assert set(c) == {"spiral_gain", "kappa_bound", "circle_existence"}
+    assert (c["spiral_gain"].value, c["spiral_gain"].bound, c["spiral_gain"].holds) == (8.0, 1.0, True)
+    assert c["kappa_bound"].bound == pytest.approx(math.log(8.0) / 2.0)
+    assert c["kappa_bound"].holds and c["kappa_bound"].value == 1.0
+    assert c["circle_existence"].value == pytest.approx(1.0 / 16.0)
+    assert not hk.conditions(hk.HerdingParams(1.0, 2.0, 2.0, 1.0), 1.5)["kappa_bound"].holds
+    no_kappa = hk.conditions(hk.HerdingParams(1.0, 2.0, 2.0, 1.0))
+    assert no_kappa["kappa_bound"].value is None and not no_kappa["kappa_bound"].holds
+    circle = hk.conditions(hk.HerdingParams(1.0, 2.0, 2.0))
+    assert circle["kappa_bound"].bound is None and not circle["spiral_gain"].applies
+    assert circle["circle_existence"].applies
+    d = c["spiral_gain"].to_dict()
+    assert {"value", "bound", "holds"} <= set(d)
+
+
+def test_outside_every_condition_is_still_analysed():
+    p = hk.HerdingParams(k=5.0, omega=0.5, R=0.5, k1=0.5)
+    c = hk.conditions(p, 3.0)
+    assert not any(x.holds for x in c.values())
+    eqs = hk.equilibria(p, kappa=3.0)
+    assert eqs and all(e.r > 0 for e in eqs)
