@@ -37,6 +37,17 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    try:
+        return _run(args)
+    except ValueError as exc:
+        # The library names its arguments (`radius`); on the command line they are options.
+        text = str(exc)
+        for name in ("radius", "rate", "kappa", "k1", "k", "R"):
+            text = text.replace(f"`{name}`", f"`--{name}`")
+        raise ValueError(text) from None
+
+
+def _run(args: argparse.Namespace) -> int:
     if args.k1 < 0.0:
         raise ValueError(f"`--k1` must be zero (circle law) or positive (spiral law), got {args.k1:g}.")
     if args.k1 > 0.0 and args.kappa is None:

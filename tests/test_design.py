@@ -1,0 +1,199 @@
+"""Inverse design: round trips, the circle law's rate design, pursuer speeds, the omega -> infinity limit."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import herdkit as hk
+from herdkit.design import circle_rate, max_circle_rate
+
+
+def test_design_reproduces_the_paper_omega():
+    eq = hk.equilibria(hk.HerdingParams(1.0, 2.0, 2.0, 1.0), kappa=1.0)[0]
+    d = hk.design_omega(k=1.0, R=2.0, k1=1.0, kappa=1.0, radius=eq.r)
+    assert d.omega == pytest.approx(2.0, rel=1e-12)
+    assert d.stability.kind == "stable" and d.flock_stable and d.note == ""
+    assert d.pursuer_speed == pytest.approx(eq.pursuer_radius * 2.0, rel=1e-12)
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    k=st.floats(0.1, 10.0),
+    R=st.floats(0.5, 5.0),
+    k1=st.floats(0.3, 3.0),
+    kappa_frac=st.floats(0.05, 0.95),
+    radius_frac=st.floats(0.02, 0.5),
+)
+def test_spiral_round_trip(k, R, k1, kappa_frac, radius_frac):
+    if 2 * k1**2 * R**2 <= 1.05:
+        return
+    kappa = kappa_frac * math.log(2 * k1**2 * R**2) / (2 * k1)
+    radius = radius_frac * R * math.exp(-k1 * kappa)  # below the smallest possible R*
+    d = hk.design_omega(k=k, R=R, k1=k1, kappa=kappa, radius=radius)
+    eqs = hk.equilibria(d.params, kappa=kappa)
+    assert len(eqs) == 1  # inside the paper's conditions
+    assert eqs[0].r == pytest.approx(radius, rel=1e-10)
+    assert d.equilibrium.r == pytest.approx(radius, rel=1e-10)
+    assert d.stability.kind == "stable"
+
+
+@settings(max_examples=50, deadline=None)
+@given(k=st.floats(0.1, 10.0), R=st.floats(0.5, 5.0), radius_frac=st.floats(0.01, 0.99))
+def test_circle_round_trip(k, R, radius_frac):
+    radius = radius_frac * R / math.sqrt(3.0)
+    d = hk.design_omega(k=k, R=R, radius=radius)
+    stable_eq = hk.equilibria(d.params)[0]
+    assert stable_eq.label == "r_s2"
+    assert stable_eq.r == pytest.approx(radius, rel=1e-10)
+    assert d.stability.rate == pytest.approx(circle_rate(k=k, R=R, radius=radius), rel=1e-9)
+
+
+def test_circle_radius_beyond_r_over_sqrt3_is_the_saddle():
+    with pytest.raises(ValueError, match="saddle r_s1"):
+        hk.design_omega(k=1.0, R=2.0, radius=1.5)
+    with pytest.raises(ValueError, match="r < R"):
+        hk.design_omega(k=1.0, R=2.0, radius=2.5)
+    # just below R/sqrt(3) is fine
+    d = hk.design_omega(k=1.0, R=2.0, radius=0.999 * 2.0 / math.sqrt(3.0))
+    assert d.stability.kind == "stable"
+
+
+def test_spiral_radius_no_omega_can_reach():
+    with pytest.raises(ValueError, match="no omega places an equilibrium at `radius` = 3"):
+        hk.design_omega(k=1.0, R=0.5, k1=0.1, kappa=0.1, radius=3.0)
+
+
+def test_spiral_design_where_followers_are_not_stable_says_so():
+    # outside the conditions (2 k1^2 R^2 = 0.72): R* = 2 e^{0.3 (1.3 - 1)} = 2.188, cos^2 psi* = 0.353 > 1/3,
+    # yet det J1 ~ 1 - 3 cos^2 + 2 k1 r > 0: a lone evader is herded there, a flock is not
+    d = hk.design_omega(k=1.0, R=2.0, k1=0.3, kappa=1.0, radius=1.3)
+    assert len(hk.equilibria(d.params, kappa=1.0)) == 1
+    assert d.stability.kind == "stable" and d.stability.follower_kind == "saddle"
+    assert not d.flock_stable
+    assert "Followers do not converge" in d.note
+
+
+def test_spiral_design_that_lands_on_an_unstable_point_is_refused():
+    # k1 = 0.1 family: radius 2.2 is near the middle (saddle) root of the omega = 2 case
+    with pytest.raises(ValueError, match="not a stable one"):
+        hk.design_omega(k=1.0, R=2.0, k1=0.1, kappa=1.0, radius=2.2)
+
+
+def test_design_argument_errors():
+    with pytest.raises(ValueError, match="`kappa` is required"):
+        hk.design_omega(k=1.0, R=2.0, k1=1.0, radius=0.3)
+    with pytest.raises(ValueError, match="`radius` must be positive"):
+        hk.design_omega(k=1.0, R=2.0, radius=-0.3)
+    with pytest.raises(TypeError):
+        hk.design_omega(1.0, 2.0, 0.3)  # keyword-only
+
+
+# ----------------------------------------------------------------- rate design (circle law)
+
+
+def test_max_circle_rate_closed_form_is_the_numeric_maximum():
+    k, radius = 1.3, 0.2
+    best, R_best = max_circle_rate(k=k, radius=radius)
+    assert best == pytest.approx(4 * k / (27 * radius**3), rel=1e-14)
+    Rs = np.linspace(math.sqrt(3) * radius * 1.0001, 6 * radius, 20001)
+    rates = np.array([circle_rate(k=k, R=R, radius=radius) for R in Rs])
+    assert rates.max() <= best * (1 + 1e-12)
+    assert rates.max() == pytest.approx(best, rel=1e-3)
+    assert Rs[np.argmax(rates)] == pytest.approx(R_best, rel=1e-3)
+
+
+@pytest.mark.parametrize("rate", [0.5, 5.0, 50.0, 140.0])
+def test_rate_design_round_trip(rate):
+    k, radius = 1.0, 0.1
+    rd = hk.design_circle_rate(k=k, radius=radius, rate=rate)
+    assert len(rd.alternatives) == 2
+    for R, omega in rd.alternatives:
+        p = hk.HerdingParams(k, omega, R)
+        eq = hk.equilibria(p)[0]
+        assert eq.r == pytest.approx(radius, rel=1e-9)
+        assert hk.stability(p, eq).rate == pytest.approx(rate, rel=1e-8)
+    assert rd.R == max(R for R, _ in rd.alternatives)
+    assert rd.design.stability.rate == pytest.approx(rate, rel=1e-8)
+    assert rd.design.stability.detail == "focus"  # the larger-R branch
+
+
+def test_rate_design_beyond_the_maximum_is_refused():
+    with pytest.raises(ValueError, match="largest convergence rate there is 148.148"):
+        hk.design_circle_rate(k=1.0, radius=0.1, rate=500.0)
+
+
+def test_rate_design_matches_simulated_decay():
+    rd = hk.design_circle_rate(k=1.0, radius=0.3, rate=0.5)
+    eq = rd.design.equilibrium
+    traj = hk.simulate(rd.design.params, [eq.uv + [0.01, 0.01]], 20.0, t_eval=np.linspace(0, 20, 4001))
+    uv = traj.positions("uv")[:, 0]
+    dist = np.hypot(uv[:, 0] - eq.u, uv[:, 1] - eq.v)
+    logd = np.log(dist)
+    peaks = np.flatnonzero((logd[1:-1] > logd[:-2]) & (logd[1:-1] >= logd[2:])) + 1
+    peaks = peaks[(traj.t[peaks] > 2) & (traj.t[peaks] < 18)]
+    slope = np.polyfit(traj.t[peaks], logd[peaks], 1)[0]
+    assert -slope == pytest.approx(0.5, rel=0.03)
+
+
+# ----------------------------------------------------------------- speeds
+
+
+def test_pursuer_speed_limit_and_along_a_run():
+    d = hk.design_omega(k=1.0, R=2.0, k1=1.0, kappa=1.0, radius=0.5)
+    check = hk.simulated_pursuer_speed(d, [[0.0, 1.0], [0.3, -0.2]], t_final=80.0)
+    assert check.status == "completed"
+    assert check.final_radii == pytest.approx([0.5, 0.5], abs=1e-6)
+    assert check.final_speed == pytest.approx(d.pursuer_speed, rel=1e-8)
+    # the pursuer starts on radius R > R*, so its largest speed exceeds the limit speed
+    assert check.max_speed >= 2.0 * d.omega - 1e-9 > d.pursuer_speed
+
+
+def test_pursuer_speed_checks_kappa():
+    d = hk.design_omega(k=1.0, R=2.0, k1=1.0, kappa=1.0, radius=0.5)
+    with pytest.raises(ValueError, match="design assumed kappa = 1"):
+        hk.simulated_pursuer_speed(d, [[0.7071, 0.7071]])
+
+
+def test_circle_law_speed_is_constant():
+    d = hk.design_omega(k=1.0, R=2.0, radius=0.3)
+    check = hk.simulated_pursuer_speed(d, [[0.3, 0.0]], t_final=5.0)
+    assert check.max_speed == pytest.approx(2.0 * d.omega, rel=1e-12)
+    assert check.limit_speed == pytest.approx(2.0 * d.omega, rel=1e-12)
+
+
+# ----------------------------------------------------------------- omega -> infinity
+
+
+def test_omega_limit_spiral_lemma_11():
+    table = hk.omega_limit_table(hk.HerdingParams(1.0, 2.0, 2.0, 1.0), kappa=1.0)
+    assert np.all(np.diff(table.radius) < 0)
+    assert table.radius[-1] < 1e-3
+    # leading order r* ~ k e^{2 k1 kappa}/(omega R^2); R* -> R e^{-k1 kappa}; psi* -> pi/2
+    assert table.radius[-1] == pytest.approx(table.asymptote[-1], rel=1e-2)
+    assert table.pursuer_radius[-1] == pytest.approx(2.0 * math.exp(-1.0), rel=1e-3)
+    assert table.psi[-1] == pytest.approx(math.pi / 2, abs=1e-3)
+    assert set(table.kinds) == {"stable"}
+    d = table.to_dict()
+    assert len(d["omega"]) == len(d["radius"]) == 12
+
+
+def test_omega_limit_circle_corollary_15():
+    p = hk.HerdingParams(1.0, 0.1, 2.0)
+    table = hk.omega_limit_table(p, omegas=[0.1, 1.0, 10.0, 100.0, 1e4])
+    assert math.isnan(table.radius[0])  # no equilibrium at omega = 0.1
+    assert table.kinds[0] == ""
+    assert np.all(np.diff(table.radius[1:]) < 0) and table.radius[-1] < 1e-4
+    # r_s1 -> R
+    r_s1 = hk.equilibria(hk.HerdingParams(1.0, 1e4, 2.0))[1].r
+    assert r_s1 == pytest.approx(2.0, rel=1e-4)
+    assert table.to_dict()["radius"][0] is None
+
+
+def test_omega_limit_bad_input():
+    with pytest.raises(ValueError, match="`omegas`"):
+        hk.omega_limit_table(hk.HerdingParams(1.0, 2.0, 2.0), omegas=[1.0, -2.0])
+    with pytest.raises(ValueError, match="`kappa` is required"):
+        hk.omega_limit_table(hk.HerdingParams(1.0, 2.0, 2.0, 1.0))
