@@ -279,15 +279,17 @@ def test_theorem_9_followers_share_the_leaders_equilibrium_plus_a_saddle(t):
     flock = np.array([leader.rpsi, same.rpsi])
     rhs = hk.dynamics.rhs_rpsi(flock, p, kappa)
     assert np.max(np.abs(rhs[1] / [leader.r * p.omega, p.omega])) < 1e-9
-    # the equilibrium Theorem 9's factorisation misses: r^2 + r r0 + r0^2 = R*^2
-    if p.k / (p.omega * leader.pursuer_radius**3) < CIRCLE_EXISTENCE_BOUND:
-        assert labels == ["leader", "follower"]
-        other = followers[1]
-        assert other.r**2 + other.r * leader.r + leader.r**2 == pytest.approx(leader.pursuer_radius**2, rel=1e-10)
-        flock = np.array([leader.rpsi, other.rpsi])
-        rhs = hk.dynamics.rhs_rpsi(flock, p, kappa)
-        assert np.max(np.abs(rhs[1] / [other.r * p.omega, p.omega])) < 1e-9
-        assert hk.stability(p, other).follower_kind == "saddle"
+    # the equilibrium Theorem 9's factorisation misses: r^2 + r r0 + r0^2 = R*^2. Under the
+    # conditions r0* < R*/sqrt(3) (cos^2 psi* < 2/e^2), so it always exists, farther out than r0*.
+    assert p.k / (p.omega * leader.pursuer_radius**3) < CIRCLE_EXISTENCE_BOUND
+    assert labels == ["leader", "follower"]
+    other = followers[1]
+    assert other.r > leader.r
+    assert other.r**2 + other.r * leader.r + leader.r**2 == pytest.approx(leader.pursuer_radius**2, rel=1e-10)
+    flock = np.array([leader.rpsi, other.rpsi])
+    rhs = hk.dynamics.rhs_rpsi(flock, p, kappa)
+    assert np.max(np.abs(rhs[1] / [other.r * p.omega, p.omega])) < 1e-9
+    assert hk.stability(p, other).follower_kind == "saddle"
 
 
 def test_theorem_9_counterexample_at_paper_point():
