@@ -231,12 +231,15 @@ def test_a_tangential_double_root_is_found():
     k=st.floats(0.01, 100.0),
     omega=st.floats(0.01, 1000.0),
     R=st.floats(0.05, 20.0),
-    k1=st.floats(0.001, 20.0),
+    k1=st.floats(1e-9, 100.0),
     kappa=st.floats(0.01, 20.0),
 )
 def test_spiral_roots_anywhere_are_roots_and_odd_in_number(k, omega, R, k1, kappa):
     """Any admissible or not: 1 or 3 roots (2 only at a tangency), each a true root; no warnings."""
     p = hk.HerdingParams(k, omega, R, k1)
+    for e in hk.equilibria(p, kappa=kappa):
+        assert 0.0 < e.psi < math.pi / 2 and e.r > 0.0
+        assert np.all(np.isfinite(hk.stability(p, e).eigenvalues))
     roots = spiral_roots(p, kappa)
     multiplicity = sum(m for _, m in roots)
     assert multiplicity in (1, 3)

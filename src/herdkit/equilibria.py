@@ -220,11 +220,18 @@ class Equilibrium:
     label: str = ""
 
     @classmethod
-    def from_radius(cls, r: float, pursuer_radius: float, *, multiplicity: int = 1, label: str = "") -> "Equilibrium":
+    def from_radius(
+        cls, r: float, pursuer_radius: float, *, k_over_omega: float, multiplicity: int = 1, label: str = ""
+    ) -> "Equilibrium":
+        """The equilibrium at root r with pursuer radius R*.
+
+        ψ* = arccos(r/R*) is computed as atan2(√(q/r), r) with q = k/ω: at a root,
+        R*² − r² = q/r exactly, and this form keeps ψ* accurate when r/R* is within
+        rounding of 1 (where arccos would lose every digit).
+        """
         r, pursuer_radius = float(r), float(pursuer_radius)
-        cos_psi = min(1.0, r / pursuer_radius)
-        psi = math.acos(cos_psi)
-        return cls(float(r), psi, r * cos_psi, r * math.sin(psi), float(pursuer_radius), multiplicity, label)
+        psi = math.atan2(math.sqrt(k_over_omega / r), r)
+        return cls(r, psi, r * math.cos(psi), r * math.sin(psi), pursuer_radius, multiplicity, label)
 
     @property
     def rpsi(self) -> np.ndarray:
@@ -363,9 +370,16 @@ def circle_roots_numeric(params: HerdingParams) -> np.ndarray:
 
 
 def _critical_points(params: HerdingParams) -> list[float]:
-    """Positive zeros of g′, i.e. of p(r) = −2k1 r⁴ + 2r³ − 2k1 q r − q (q = k/ω), polished."""
+    """Positive zeros of g′, i.e. of p(r) = −2k1 r⁴ + 2r³ − 2k1 q r − q (q = k/ω), polished.
+
+    For k1 > 0 the quartic is solved in s = k1 r, where it reads
+    −2s⁴ + 2s³ − 2c s − c with c = q k1³: well scaled however small or large k1 is.
+    """
     k1, q = params.k1, params.k / params.omega
-    coeffs = [-2.0 * k1, 2.0, 0.0, -2.0 * k1 * q, -q]
+    if k1 == 0.0:
+        return [(q / 2.0) ** (1.0 / 3.0)]
+    c = q * k1**3
+    coeffs = [-2.0, 2.0, 0.0, -2.0 * c, -c]
     p = np.poly1d(coeffs)
     dp = p.deriv()
     out = []
@@ -381,7 +395,7 @@ def _critical_points(params: HerdingParams) -> list[float]:
             if not (x_new > 0.0 and math.isfinite(x_new)):
                 break
             x = x_new
-        out.append(x)
+        out.append(x / k1)
     return sorted(out)
 
 
@@ -396,21 +410,28 @@ def spiral_roots(params: HerdingParams, kappa: float | None = None) -> list[tupl
     k1, q, R = params.k1, params.k / params.omega, params.R
     log_a = 2.0 * math.log(R) - (0.0 if params.is_circle_law else 2.0 * k1 * kappa)
 
+    def log_cubic(r: float) -> float:  # ln(r³ + q) without overflow for huge r
+        return math.log(r**3 + q) if r < 1e50 else 3.0 * math.log(r) + math.log1p(q / r**3)
+
     def g(r: float) -> float:
-        return math.log(r**3 + q) - math.log(r) - log_a - 2.0 * k1 * r
+        return log_cubic(r) - math.log(r) - log_a - 2.0 * k1 * r
 
     def scale(r: float) -> float:  # size of the terms of g, for a relative zero test
-        return abs(math.log(r**3 + q)) + abs(math.log(r)) + abs(log_a) + 2.0 * k1 * r
+        return abs(log_cubic(r)) + abs(math.log(r)) + abs(log_a) + 2.0 * k1 * r
 
     crit = _critical_points(params)
     # Interval ends: 0+ (g → +∞) and ∞ (g → −∞ for k1 > 0, +∞ for k1 = 0).
     lo = min([*crit, q ** (1.0 / 3.0), 1.0]) / 2.0
-    while g(lo) <= 0.0:
+    while g(lo) <= 0.0:  # g → +∞ as r → 0+
         lo /= 2.0
+        if lo < 1e-280:
+            raise ValueError("the smallest root of eq. (10) is below 1e-280; rescale k, omega and R.")
     hi = 2.0 * max([*crit, R, q ** (1.0 / 3.0), 1.0])
     if k1 > 0.0:
-        while g(hi) >= 0.0:
+        while g(hi) >= 0.0:  # g → −∞ as r → ∞ when k1 > 0
             hi *= 2.0
+            if hi > 1e280:
+                raise ValueError("the largest root of eq. (10) is above 1e280; rescale k, omega and R or increase k1.")
     nodes = [lo, *crit, hi]
     values = [g(x) for x in nodes]
     roots: list[tuple[float, int]] = []
@@ -427,7 +448,8 @@ def spiral_roots(params: HerdingParams, kappa: float | None = None) -> list[tupl
 
 def _circle_report(params: HerdingParams, kappa: float | None) -> EquilibriumReport:
     conds = conditions(params, kappa)
-    ratio = params.k / (params.omega * params.R**3)
+    q = params.k / params.omega
+    ratio = q / params.R**3
     if ratio > CIRCLE_EXISTENCE_BOUND * (1.0 + 1e-12):
         reason = (
             f"No equilibrium: k/(omega R^3) = {ratio:.6g} is not below 2/(3 sqrt 3) = {CIRCLE_EXISTENCE_BOUND:.6g} "
@@ -435,12 +457,13 @@ def _circle_report(params: HerdingParams, kappa: float | None) -> EquilibriumRep
         )
         return EquilibriumReport(params, kappa, (), conds, reason)
     if ratio >= CIRCLE_EXISTENCE_BOUND * (1.0 - 1e-12):
-        eq = Equilibrium.from_radius(params.R / math.sqrt(3.0), params.R, multiplicity=2, label="r_s1=r_s2")
+        eq = Equilibrium.from_radius(params.R / math.sqrt(3.0), params.R, k_over_omega=q, multiplicity=2, label="r_s1=r_s2")
         return EquilibriumReport(params, kappa, (eq,), conds, "")
+    q = params.k / params.omega
     r_s1, r_s2, _ = circle_roots_trigonometric(params)
     eqs = (
-        Equilibrium.from_radius(r_s2, params.R, label="r_s2"),
-        Equilibrium.from_radius(r_s1, params.R, label="r_s1"),
+        Equilibrium.from_radius(r_s2, params.R, k_over_omega=q, label="r_s2"),
+        Equilibrium.from_radius(r_s1, params.R, k_over_omega=q, label="r_s1"),
     )
     return EquilibriumReport(params, kappa, eqs, conds, "")
 
@@ -465,7 +488,7 @@ def equilibrium_report(params: HerdingParams, kappa: float | None = None) -> Equ
     eqs = []
     for r, mult in spiral_roots(params, kappa):
         pursuer_radius = params.R * math.exp(params.k1 * (r - kappa))
-        eqs.append(Equilibrium.from_radius(r, pursuer_radius, multiplicity=mult))
+        eqs.append(Equilibrium.from_radius(r, pursuer_radius, k_over_omega=params.k / params.omega, multiplicity=mult))
     # f(0) = k/ω > 0 and f → −∞, so the spiral law always has a root; keep the
     # reason field honest anyway.
     reason = "" if eqs else "No positive root of eq. (10) was found."
@@ -535,15 +558,16 @@ def follower_equilibria(
         leader = eqs[0]
     circle = HerdingParams(params.k, params.omega, leader.pursuer_radius, 0.0)
     roots = circle_roots_numeric(circle)
+    q = params.k / params.omega
     out = []
     for r in roots:
         same = abs(r - leader.r) <= 1e-9 * leader.pursuer_radius
         if same:
-            out.append(Equilibrium.from_radius(leader.r, leader.pursuer_radius, label="leader"))
+            out.append(Equilibrium.from_radius(leader.r, leader.pursuer_radius, k_over_omega=q, label="leader"))
         else:
-            out.append(Equilibrium.from_radius(float(r), leader.pursuer_radius, label="follower"))
+            out.append(Equilibrium.from_radius(float(r), leader.pursuer_radius, k_over_omega=q, label="follower"))
     if not any(e.label == "leader" for e in out):  # guard against rounding at a double root
-        out.append(Equilibrium.from_radius(leader.r, leader.pursuer_radius, label="leader"))
+        out.append(Equilibrium.from_radius(leader.r, leader.pursuer_radius, k_over_omega=q, label="leader"))
     return sorted(out, key=lambda e: e.r)
 
 
