@@ -221,16 +221,26 @@ class Equilibrium:
 
     @classmethod
     def from_radius(
-        cls, r: float, pursuer_radius: float, *, k_over_omega: float, multiplicity: int = 1, label: str = ""
+        cls,
+        r: float,
+        pursuer_radius: float,
+        *,
+        k_over_omega: float | None = None,
+        multiplicity: int = 1,
+        label: str = "",
     ) -> "Equilibrium":
-        """The equilibrium at root r with pursuer radius R*.
+        """The equilibrium at root r with pursuer radius R*: ψ* = arccos(r/R*).
 
-        ψ* = arccos(r/R*) is computed as atan2(√(q/r), r) with q = k/ω: at a root,
-        R*² − r² = q/r exactly, and this form keeps ψ* accurate when r/R* is within
-        rounding of 1 (where arccos would lose every digit).
+        With ``k_over_omega`` = k/ω given, ψ* is computed as atan2(√(q/r), r): at a
+        root R*² − r² = q/r exactly, and this form keeps ψ* accurate when r/R* is
+        within rounding of 1 (where arccos loses every digit). Without it,
+        arccos(min(1, r/R*)) is used.
         """
         r, pursuer_radius = float(r), float(pursuer_radius)
-        psi = math.atan2(math.sqrt(k_over_omega / r), r)
+        if k_over_omega is None:
+            psi = math.acos(min(1.0, r / pursuer_radius))
+        else:
+            psi = math.atan2(math.sqrt(k_over_omega / r), r)
         return cls(r, psi, r * math.cos(psi), r * math.sin(psi), pursuer_radius, multiplicity, label)
 
     @property
