@@ -49,6 +49,19 @@ def test_numeric_jacobian_of_a_known_map():
     assert _rel_err(numeric_jacobian(f, x), exact) < 1e-11
 
 
+def test_flock_jacobian_with_a_follower_at_the_missed_saddle():
+    """Theorem 9's missed equilibrium: analytic blocks there equal the model's numeric Jacobian."""
+    p = hk.HerdingParams(1.0, 2.0, 2.0, 1.0)
+    leader = hk.equilibria(p, kappa=1.0)[0]
+    common, saddle = hk.follower_equilibria(p, 1.0)
+    J_an = flock_jacobian(p, leader, followers=[common, saddle])
+    J_num = numeric_flock_jacobian(p, 1.0, [leader.rpsi, common.rpsi, saddle.rpsi])
+    assert _rel_err(J_num, J_an) < 1e-8
+    assert classify(np.linalg.eigvals(J_an))[0] == "saddle"
+    with pytest.raises(ValueError, match="share the leader's pursuer radius"):
+        flock_jacobian(p, leader, followers=[hk.equilibria(hk.HerdingParams(1.0, 2.0, 2.0))[0]])
+
+
 def test_complex_step_cannot_pass_through_the_model():
     """Why central differences: rhs_uv casts to float (and uses np.hypot), dropping imaginary parts."""
     p = hk.HerdingParams(1.0, 2.0, 2.0, 1.0)

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -124,22 +124,50 @@ def leader_jacobian(params: HerdingParams, eq: Equilibrium) -> Array:
     )
 
 
-def flock_jacobian(params: HerdingParams, eq: Equilibrium, n_evaders: int = 2) -> Array:
-    """The block lower-triangular (2n)×(2n) Jacobian at the common equilibrium ``eq`` (Appendix B).
+def flock_jacobian(
+    params: HerdingParams,
+    eq: Equilibrium,
+    n_evaders: int = 2,
+    *,
+    followers: Sequence[Equilibrium] | None = None,
+) -> Array:
+    """The block lower-triangular (2n)×(2n) Jacobian at an equilibrium of the flock (Appendix B).
 
     State order (r0, ψ0, r1, ψ1, ...), the leader first; the blocks are J1 on the
     leader's diagonal, J2 on every follower's, B in the first block column.
+
+    Parameters
+    ----------
+    params : HerdingParams
+    eq : Equilibrium
+        The leader's equilibrium.
+    n_evaders : int, default 2
+        Flock size when ``followers`` is not given: every follower sits at ``eq``
+        (the common equilibrium of Theorem 9).
+    followers : sequence of Equilibrium, optional
+        Each follower's own equilibrium (from :func:`herdkit.follower_equilibria`,
+        e.g. the saddle the paper's Theorem 9 misses); overrides ``n_evaders``.
     """
     params = _check_params(params)
-    if isinstance(n_evaders, bool) or not isinstance(n_evaders, (int, np.integer)) or n_evaders < 1:
-        raise ValueError(f"`n_evaders` must be a positive integer, got {n_evaders!r}.")
-    n = int(n_evaders)
+    if followers is None:
+        if isinstance(n_evaders, bool) or not isinstance(n_evaders, (int, np.integer)) or n_evaders < 1:
+            raise ValueError(f"`n_evaders` must be a positive integer, got {n_evaders!r}.")
+        followers = [eq] * (int(n_evaders) - 1)
+    followers = list(followers)
+    for f in followers:
+        if not isinstance(f, Equilibrium):
+            raise TypeError(f"`followers` must hold Equilibrium objects, got {type(f).__name__}.")
+        if abs(f.pursuer_radius - eq.pursuer_radius) > 1e-9 * eq.pursuer_radius:
+            raise ValueError(
+                "every follower equilibrium must share the leader's pursuer radius "
+                f"{eq.pursuer_radius:.12g}; got {f.pursuer_radius:.12g} (use follower_equilibria(params, leader=eq))."
+            )
+    n = 1 + len(followers)
     J = np.zeros((2 * n, 2 * n))
     J[:2, :2] = leader_jacobian(params, eq)
-    J2, B = follower_jacobian(params, eq), coupling_block(params, eq)
-    for i in range(1, n):
-        J[2 * i : 2 * i + 2, 2 * i : 2 * i + 2] = J2
-        J[2 * i : 2 * i + 2, :2] = B
+    for i, f in enumerate(followers, start=1):
+        J[2 * i : 2 * i + 2, 2 * i : 2 * i + 2] = follower_jacobian(params, f)
+        J[2 * i : 2 * i + 2, :2] = coupling_block(params, f)
     return J
 
 
