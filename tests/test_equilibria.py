@@ -1,4 +1,4 @@
-"""Equilibria: the paper's numbers, closed forms against numeric roots, Lemma 1, Theorem 9, conditions."""
+"""Equilibria: the paper's numbers, closed forms against numeric roots, Lemma 2, Theorem 13, conditions."""
 
 import math
 
@@ -97,7 +97,7 @@ def test_circle_closed_forms_equal_numeric_roots(k, R, fraction):
     assert numeric.size == 2
     np.testing.assert_allclose([trig[1], trig[0]], numeric, rtol=1e-12, atol=1e-14 * R)
     np.testing.assert_allclose([cardano[1].real, cardano[0].real], numeric, rtol=1e-10, atol=1e-12 * R)
-    # Lemma 16: R > r_s1 > R/sqrt(3) > r_s2 > 0 > r_s3
+    # Lemma 19: R > r_s1 > R/sqrt(3) > r_s2 > 0 > r_s3
     r_s1, r_s2, r_s3 = trig
     assert R > r_s1 > R / math.sqrt(3.0) > r_s2 > 0.0 > r_s3
     # the general (log-form) root finder agrees as well
@@ -175,7 +175,7 @@ def test_lemma_1_exactly_one_root_under_its_conditions(t):
 
 
 def test_three_roots_outside_the_conditions():
-    """Lemma 1 allows three roots when its conditions fail; here is one such case (errata)."""
+    """Lemma 2 allows three roots when its conditions fail; here is one such case (errata)."""
     p = hk.HerdingParams(k=1.0, omega=2.0, R=2.0, k1=0.1)
     conds = hk.conditions(p, 1.0)
     assert not conds["spiral_gain"].holds and not conds["kappa_bound"].holds
@@ -264,7 +264,7 @@ def test_spiral_needs_kappa():
         hk.equilibria({"k": 1.0}, kappa=1.0)
 
 
-# ----------------------------------------------------------------- Theorem 9: followers
+# ----------------------------------------------------------------- Theorem 13: followers
 
 
 @settings(max_examples=40, deadline=None)
@@ -282,7 +282,7 @@ def test_theorem_9_followers_share_the_leaders_equilibrium_plus_a_saddle(t):
     flock = np.array([leader.rpsi, same.rpsi])
     rhs = hk.dynamics.rhs_rpsi(flock, p, kappa)
     assert np.max(np.abs(rhs[1] / [leader.r * p.omega, p.omega])) < 1e-9
-    # the equilibrium Theorem 9's factorisation misses: r^2 + r r0 + r0^2 = R*^2. Under the
+    # the equilibrium Theorem 13's factorisation misses: r^2 + r r0 + r0^2 = R*^2. Under the
     # conditions r0* < R*/sqrt(3) (cos^2 psi* < 2/e^2), so it always exists, farther out than r0*.
     assert p.k / (p.omega * leader.pursuer_radius**3) < CIRCLE_EXISTENCE_BOUND
     assert labels == ["leader", "follower"]

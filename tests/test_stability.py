@@ -1,4 +1,4 @@
-"""Stability: the paper's Jacobians against numeric Jacobians of the model, Theorems 6, 10, 17, and simulations."""
+"""Stability: the paper's Jacobians against numeric Jacobians of the model, Theorems 6, 15, 23, and simulations."""
 
 import math
 
@@ -50,7 +50,7 @@ def test_numeric_jacobian_of_a_known_map():
 
 
 def test_flock_jacobian_with_a_follower_at_the_missed_saddle():
-    """Theorem 9's missed equilibrium: analytic blocks there equal the model's numeric Jacobian."""
+    """Theorem 13's missed equilibrium: analytic blocks there equal the model's numeric Jacobian."""
     p = hk.HerdingParams(1.0, 2.0, 2.0, 1.0)
     leader = hk.equilibria(p, kappa=1.0)[0]
     common, saddle = hk.follower_equilibria(p, 1.0)
@@ -133,7 +133,7 @@ def test_circle_law_jacobian_and_eigenvalue_formula(k, R, fraction):
         lam_formula = np.sort_complex(circle_law_eigenvalues(p, eq.r))
         lam_num = np.sort_complex(np.linalg.eigvals(J_num))
         assert np.max(np.abs(lam_formula - lam_num)) < 1e-7 * np.max(np.abs(lam_num))
-    # Theorem 17
+    # Theorem 23
     assert hk.stability(p, stable_eq).kind == "stable"
     assert hk.stability(p, saddle_eq).kind == "saddle"
     s = hk.stability(p, stable_eq)
@@ -174,7 +174,7 @@ def test_paper_trace_formulas_in_the_appendices():
     assert det_printed > 0  # (the sign, all the proof uses, is right)
 
 
-# ----------------------------------------------------------------- Theorems 6 and 10
+# ----------------------------------------------------------------- Theorems 6 and 15
 
 
 @settings(max_examples=80, deadline=None)

@@ -6,10 +6,10 @@ From eq. ``cubic_equation`` an equilibrium at radius ε needs
 
 which is possible iff R* > ε. That the root at ε is then the *stable* one is a
 separate question, checked here with the Jacobians of :mod:`herdkit.stability`:
-for the circle law the root at ε is the stable r_s2 iff ε < R/√3 (Lemma 16,
-Theorem 17), otherwise it is the saddle r_s1.
+for the circle law the root at ε is the stable r_s2 iff ε < R/√3 (Lemma 19,
+Theorem 23), otherwise it is the saddle r_s1.
 
-For the circle law the paper remarks (after Theorem 17) that the final radius and
+For the circle law the paper remarks (after Theorem 23) that the final radius and
 the convergence rate can be set independently through ω and R.
 :func:`design_circle_rate` solves for both. At the stable equilibrium, with
 x = ε/R, the rate is ρ = (k − Re √(k²(13 − 4/x²))) / (2 R³ (1 − x²)^{3/2}); it goes to
@@ -17,7 +17,7 @@ x = ε/R, the rate is ρ = (k − Re √(k²(13 − 4/x²))) / (2 R³ (1 − x²
 two values of R (or none when it exceeds the maximum 4k/(27 ε³), at R = (√13/2) ε). The control is
 therefore not fully independent: it is limited by that maximum.
 
-:func:`omega_limit_table` shows r* → 0 as ω → ∞ (Lemma 11, Corollaries 12 and 15).
+:func:`omega_limit_table` shows r* → 0 as ω → ∞ (Lemma 14, Corollaries 17 and 21).
 """
 
 from __future__ import annotations
@@ -154,7 +154,7 @@ def design_omega(*, k: float, R: float, radius: float, k1: float = 0.0, kappa: f
         if eps >= R / math.sqrt(3.0):
             raise ValueError(
                 f"`radius` = {eps:g} would be the saddle r_s1 of the circle law, not the stable r_s2 "
-                f"(Lemma 16: r_s2 < R/sqrt(3) = {R / math.sqrt(3.0):.6g}); choose a smaller radius or a larger R."
+                f"(Lemma 19: r_s2 < R/sqrt(3) = {R / math.sqrt(3.0):.6g}); choose a smaller radius or a larger R."
             )
     else:
         exponent = probe.k1 * (eps - kappa)
@@ -256,7 +256,7 @@ def design_circle_rate(*, k: float, radius: float, rate: float) -> RateDesign:
     """Circle law: R and ω giving the stable equilibrium at ``radius`` with convergence ``rate``.
 
     Solves circle_rate(R) = ρ for R (both branches, :func:`scipy.optimize.brentq`),
-    then ω = k/(ε(R² − ε²)) (the paper's remark after Theorem 17 on controlling radius
+    then ω = k/(ε(R² − ε²)) (the paper's remark after Theorem 23 on controlling radius
     and rate independently).
 
     Raises
@@ -363,7 +363,7 @@ def simulated_pursuer_speed(design: Design, evaders: ArrayLike, *, t_final: floa
 
 @dataclass(frozen=True)
 class OmegaLimitTable:
-    """r*, R*, ψ* of the smallest equilibrium for increasing ω (Lemma 11, Corollaries 12, 15).
+    """r*, R*, ψ* of the smallest equilibrium for increasing ω (Lemma 14, Corollaries 17, 21).
 
     Attributes
     ----------

@@ -13,7 +13,7 @@ closed forms of eq. ``special_threeroots`` (Cardano) and Appendix C (trigonometr
 
 Every follower sees the pursuer on the leader's limit circle, so its equilibria are
 the positive roots of r³ − R*² r + k/ω = 0: the leader's radius and, when
-k/(ω R*³) < 2/(3√3), a second one (the paper's Theorem 9 misses it; see
+k/(ω R*³) < 2/(3√3), a second one (the paper's Theorem 13 misses it; see
 ``docs/errata.md``). :func:`follower_equilibria` returns both.
 
 How roots are found robustly (spiral law): for r > 0, f(r) = 0 iff
@@ -25,8 +25,12 @@ The positive roots of p (at most two, by Descartes' rule) cut (0, ∞) into at m
 three intervals on each of which g is monotone, so each holds at most one root and
 a sign change brackets it exactly (:func:`scipy.optimize.brentq`); a critical point
 where g vanishes is a double (tangential) root. g uses only logarithms, so nothing
-overflows however large r gets. This also proves the first claim of Lemma 1: at most
+overflows however large r gets. This also proves the first claim of Lemma 2: at most
 three positive roots, and an odd number counted with multiplicity.
+
+Results are numbered as LaTeX numbers the paper's source (one shared counter); the
+table in ``docs/errata.md`` maps them to issue 3's numbers (Lemma 2 here is its
+Lemma 1, Theorem 13 its Theorem 9, Theorem 15 its Theorem 10, Lemma 19 its Lemma 16).
 """
 
 from __future__ import annotations
@@ -135,9 +139,9 @@ class Condition:
 def conditions(params: HerdingParams, kappa: float | None = None) -> dict[str, Condition]:
     """The paper's sufficient conditions as data: value, bound and whether each holds.
 
-    * ``spiral_gain``: 2 k1² R² > 1 (Lemma 1, Theorems 6, 9, 10).
+    * ``spiral_gain``: 2 k1² R² > 1 (Lemma 2, Theorems 6, 13, 15).
     * ``kappa_bound``: κ < ln(2 k1² R²)/(2 k1) (same results); needs κ.
-    * ``circle_existence``: 0 < k/(ω R³) < 2/(3√3) (Lemma 15: the circle law has
+    * ``circle_existence``: 0 < k/(ω R³) < 2/(3√3) (Lemma 18: the circle law has
       equilibria iff it holds).
 
     Nothing is enforced: analyses run and report whatever the conditions say.
@@ -159,7 +163,7 @@ def conditions(params: HerdingParams, kappa: float | None = None) -> dict[str, C
     gain = 2.0 * k1 * k1 * R * R
     out: dict[str, Condition] = {}
     out["spiral_gain"] = Condition(
-        "spiral_gain", "2 k1^2 R^2 > 1", gain, 1.0, gain > 1.0, spiral, "Lemma 1, Theorems 6, 9, 10"
+        "spiral_gain", "2 k1^2 R^2 > 1", gain, 1.0, gain > 1.0, spiral, "Lemma 2, Theorems 6, 13, 15"
     )
     kappa_bound = math.log(gain) / (2.0 * k1) if gain > 0.0 else None
     out["kappa_bound"] = Condition(
@@ -169,7 +173,7 @@ def conditions(params: HerdingParams, kappa: float | None = None) -> dict[str, C
         kappa_bound,
         kappa is not None and kappa_bound is not None and kappa < kappa_bound,
         spiral,
-        "Lemma 1, Theorems 6, 9, 10",
+        "Lemma 2, Theorems 6, 13, 15",
     )
     ratio = params.k / (params.omega * R**3)
     out["circle_existence"] = Condition(
@@ -179,7 +183,7 @@ def conditions(params: HerdingParams, kappa: float | None = None) -> dict[str, C
         CIRCLE_EXISTENCE_BOUND,
         0.0 < ratio < CIRCLE_EXISTENCE_BOUND,
         not spiral,
-        "Lemma 15 (existence for the circle law)",
+        "Lemma 18 (existence for the circle law)",
     )
     return out
 
@@ -315,7 +319,7 @@ def circle_roots_cardano(params: HerdingParams) -> np.ndarray:
     With σ1 = (−√D − k/(2ω))^{1/3}, σ2 = (√D − k/(2ω))^{1/3}, D = k²/(4ω²) − R⁶/27,
     principal complex roots and ϖ = e^{2πi/3}: r_s1 = σ1 + σ2, r_s2 = σ1 ϖ + σ2 ϖ̄,
     r_s3 = σ1 ϖ̄ + σ2 ϖ. Returned as complex numbers: when k/(ωR³) < 2/(3√3) they
-    are real up to rounding with R > r_s1 > R/√3 > r_s2 > 0 > r_s3 (Lemma 16).
+    are real up to rounding with R > r_s1 > R/√3 > r_s2 > 0 > r_s3 (Lemma 19).
     The k1 of ``params`` is ignored.
     """
     params = _check_params(params)
@@ -361,7 +365,7 @@ def circle_roots_numeric(params: HerdingParams) -> np.ndarray:
     """Positive roots of r³ − R² r + k/ω = 0 by bracketing on [0, R/√3] and [R/√3, R] (ascending).
 
     An independent check of the closed forms: f(0) = k/ω > 0, f(R) = k/ω > 0 and the
-    minimum on (0, ∞) is at R/√3 (Lemma 16's figure), so there are two roots iff the
+    minimum on (0, ∞) is at R/√3 (Lemma 19's figure), so there are two roots iff the
     minimum is negative. Returns an empty array when there are none, one root at
     R/√3 when the minimum is zero within rounding.
     """
@@ -463,7 +467,7 @@ def _circle_report(params: HerdingParams, kappa: float | None) -> EquilibriumRep
     if ratio > CIRCLE_EXISTENCE_BOUND * (1.0 + 1e-12):
         reason = (
             f"No equilibrium: k/(omega R^3) = {ratio:.6g} is not below 2/(3 sqrt 3) = {CIRCLE_EXISTENCE_BOUND:.6g} "
-            "(Lemma 15), so cos(psi) sin(psi)^2 = k/(omega R^3) has no solution; increase omega or R."
+            "(Lemma 18), so cos(psi) sin(psi)^2 = k/(omega R^3) has no solution; increase omega or R."
         )
         return EquilibriumReport(params, kappa, (), conds, reason)
     if ratio >= CIRCLE_EXISTENCE_BOUND * (1.0 - 1e-12):
@@ -509,7 +513,7 @@ def equilibria(params: HerdingParams, kappa: float | None = None) -> list[Equili
     """All equilibria (r*, ψ*) of the farthest evader's system, sorted by radius.
 
     Spiral law (k1 > 0): every positive root of eq. ``cubic_equation`` (one or three,
-    Lemma 1; two distinct when one is a double root), with R* = R e^{k1 (r* − κ)}
+    Lemma 2; two distinct when one is a double root), with R* = R e^{k1 (r* − κ)}
     and ψ* = arccos(r*/R*). Circle law (k1 = 0): the closed form (Appendix C) giving
     (r_s2, r_s1) with r_s2 < R/√3 < r_s1, or none when k/(ωR³) ≥ 2/(3√3) — use
     :func:`equilibrium_report` to get the reason.
@@ -544,8 +548,8 @@ def follower_equilibria(
     The pursuer is then on the circle of radius R* = ``leader.pursuer_radius``, and a
     follower's equilibria are the positive roots of r³ − R*² r + k/ω = 0 (eq.
     ``thm14:c1``), found with the closed form. The leader's radius is always one of
-    them (label ``"leader"``, Theorem 9); when k/(ω R*³) < 2/(3√3) there is a second
-    (label ``"follower"``) with r² + r r0* + r0*² = R*², which Theorem 9's proof
+    them (label ``"leader"``, Theorem 13); when k/(ω R*³) < 2/(3√3) there is a second
+    (label ``"follower"``) with r² + r r0* + r0*² = R*², which Theorem 13's proof
     overlooks (errata).
 
     Parameters
@@ -582,7 +586,7 @@ def follower_equilibria(
 
 
 def common_equilibrium(params: HerdingParams, kappa: float | None = None) -> Equilibrium | None:
-    """The equilibrium shared by all evaders (Theorem 9): the leader's smallest equilibrium.
+    """The equilibrium shared by all evaders (Theorem 13): the leader's smallest equilibrium.
 
     Under the paper's conditions it is unique for the leader and every follower
     converges to it (its follower Jacobian J2 is stable); returns None when the law

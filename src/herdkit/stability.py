@@ -78,7 +78,7 @@ def follower_jacobian(params: HerdingParams, eq: Equilibrium) -> Array:
     """J2, a follower's 2×2 Jacobian in (r, ψ) at ``eq`` (eq. ``jacobian for other``, Appendix B).
 
     [[k/(R* s)³, k/(R* s)²], [−k/(r* R* s)², −2k c/(r* R*² s³)]] with s = sin ψ*,
-    c = cos ψ*. For the circle law (R* = R) it is the Jacobian J of Theorem 17 with
+    c = cos ψ*. For the circle law (R* = R) it is the Jacobian J of Theorem 23 with
     the (2, 1) entry corrected (errata).
     """
     params = _check_params(params)
@@ -143,10 +143,10 @@ def flock_jacobian(
         The leader's equilibrium.
     n_evaders : int, default 2
         Flock size when ``followers`` is not given: every follower sits at ``eq``
-        (the common equilibrium of Theorem 9).
+        (the common equilibrium of Theorem 13).
     followers : sequence of Equilibrium, optional
         Each follower's own equilibrium (from :func:`herdkit.follower_equilibria`,
-        e.g. the saddle the paper's Theorem 9 misses); overrides ``n_evaders``.
+        e.g. the saddle the paper's Theorem 13 misses); overrides ``n_evaders``.
     """
     params = _check_params(params)
     if followers is None:
