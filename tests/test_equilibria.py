@@ -329,3 +329,18 @@ def test_outside_every_condition_is_still_analysed():
     assert not any(x.holds for x in c.values())
     eqs = hk.equilibria(p, kappa=3.0)
     assert eqs and all(e.r > 0 for e in eqs)
+
+
+def test_scan_finds_three_roots_only_outside_the_conditions():
+    """A scan over k1 (k = 1, omega = 2, R = 2, kappa = 1) finds three-root cases, all outside Lemma 2's conditions."""
+    three, one = [], []
+    for k1 in np.geomspace(0.01, 10.0, 61):
+        p = hk.HerdingParams(1.0, 2.0, 2.0, float(k1))
+        n = len(hk.equilibria(p, kappa=1.0))
+        c = hk.conditions(p, 1.0)
+        inside = c["spiral_gain"].holds and c["kappa_bound"].holds
+        (three if n == 3 else one).append((k1, inside))
+        if inside:
+            assert n == 1
+    assert three and not any(inside for _, inside in three)
+    assert max(k1 for k1, _ in three) < min(k1 for k1, inside in one if inside)
