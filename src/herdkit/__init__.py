@@ -25,6 +25,7 @@ from .equilibria import (
 )
 from .stability import Stability, TheoryReport, flock_jacobian, stability, theory_report
 from .design import Design, design_circle_rate, design_omega, omega_limit_table, simulated_pursuer_speed
+from .roa.basin import BasinResult, basin
 
 __all__ = [
     "__version__",
@@ -55,6 +56,8 @@ __all__ = [
     "design_circle_rate",
     "omega_limit_table",
     "simulated_pursuer_speed",
+    "basin",
+    "BasinResult",
     "dynamics",
     "frames",
 ]

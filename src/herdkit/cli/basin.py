@@ -1,0 +1,131 @@
+"""``herdkit basin``: a brute-force basin map on an N×N grid (paper Figs 3-4)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+from .._io import check_writable, current_command
+from ._common import add_law_arguments, emit_json, params_from_args, positive_int, positive_real, real
+
+PAPER_DEFAULTS = {"k": 1.0, "omega": 2.0, "R": 2.0, "k1": 1.0}
+PLOT_SUFFIXES = (".png", ".svg", ".pdf")
+
+
+def _int(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "basin",
+        help="brute-force basin map (follower S^i, farthest S, circle law)",
+        description=(
+            "Label every cell centre of an N x N grid of initial positions (u, v) = (x, y) at t = 0 by the "
+            "equilibrium its trajectory settles at, or escaped / collided / undecided, with the compiled engine. "
+            "Defaults: the paper's k=1, omega=2, R=2, and k1=1 (k1=0 for --case circle)."
+        ),
+    )
+    add_law_arguments(p, defaults=PAPER_DEFAULTS)
+    # --k1 defaults to 1 (spiral law) for follower/farthest and 0 for circle
+    p.set_defaults(k1=None)
+    p.add_argument("--case", choices=("follower", "farthest", "circle"), default="follower",
+                   help="follower: S^i of an evader given the leader's start (needs --kappa); farthest: S of evader 0 "
+                        "with kappa = each point's radius; circle: one evader, circle law (default follower)")
+    p.add_argument("--kappa", type=real, default=None, help="follower case: the leader's initial radius kappa > 0")
+    p.add_argument("--psi0", type=real, default=None, help="follower case: the leader's initial angle (default 0)")
+    p.add_argument("--grid", type=_int, default=201, metavar="N", help="N x N cells (default 201)")
+    p.add_argument("--extent", type=real, nargs=4, default=None, metavar=("XMIN", "XMAX", "YMIN", "YMAX"),
+                   help="region of initial positions (default -R R -R R)")
+    p.add_argument("--t-final", type=positive_real, default=100.0, help="longest integration (default 100)")
+    p.add_argument("--rtol", type=positive_real, default=1e-8, help="relative tolerance (default 1e-8)")
+    p.add_argument("--atol", type=positive_real, default=1e-10, help="absolute tolerance (default 1e-10)")
+    p.add_argument("--settle-tol", type=positive_real, default=None, help="settle distance (default 1e-3 R)")
+    p.add_argument("--workers", type=_int, default=None, metavar="N", help="threads (default: all cores)")
+    p.add_argument("--out", type=Path, metavar="F.npz", help="save grid coordinates, labels, times (.npz + .json)")
+    p.add_argument("--plot", type=Path, metavar="F.png", help="draw the map")
+    p.add_argument("--json", action="store_true", help="print one JSON object (fraction, area, counts, seconds)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..roa.basin import basin, check_extent, check_grid
+
+    if args.k1 is None:
+        args.k1 = 0.0 if args.case == "circle" else 1.0
+    params = params_from_args(args)
+    n = check_grid(args.grid)
+    if args.workers is not None:
+        if args.workers < 1:
+            raise ValueError(f"`--workers` must be at least 1, got {args.workers}.")
+        from ..engine.batch import available_workers
+
+        if args.workers > available_workers():
+            raise ValueError(f"`--workers` = {args.workers} exceeds the {available_workers()} cores available here.")
+    extent = check_extent(args.extent) if args.extent is not None else None
+    if args.case == "follower" and args.kappa is None:
+        raise ValueError("`--case follower` needs the leader's start: give --kappa (and optionally --psi0).")
+    if args.case != "follower" and (args.kappa is not None or args.psi0 is not None):
+        raise ValueError(f"`--kappa`/`--psi0` only apply to --case follower, not {args.case}.")
+    if args.out is not None:
+        check_writable(args.out, argument="--out", suffixes=(".npz",))
+    if args.plot is not None:
+        check_writable(args.plot, argument="--plot", suffixes=PLOT_SUFFIXES)
+
+    bar = None
+    progress = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n * n, file=sys.stderr, unit="traj", unit_scale=True, desc="herdkit basin", leave=False,
+                   mininterval=0.5)
+        progress = bar.update
+    try:
+        res = basin(
+            params,
+            args.case,
+            kappa=args.kappa,
+            psi0=0.0 if args.psi0 is None else args.psi0,
+            grid=n,
+            extent=extent,
+            t_final=args.t_final,
+            rtol=args.rtol,
+            atol=args.atol,
+            settle_tol=args.settle_tol,
+            workers=args.workers,
+            progress=progress,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+    if args.out is not None:
+        res.save(args.out, command=current_command())
+    if args.plot is not None:
+        from ..plotting import save_figure
+
+        save_figure(res.plot(), args.plot)
+    if args.json:
+        s = res.summary()
+        emit_json({k: s[k] for k in ("case", "params", "kappa", "psi0", "grid", "extent", "t_final", "basin_label",
+                                     "fraction", "area", "counts", "seconds", "equilibria",
+                                     "mean_rhs_per_trajectory")})
+    else:
+        w = sys.stdout.write
+        p = res.params
+        w(f"herdkit basin: {res.case} case, k = {p.k:g}, omega = {p.omega:g}, R = {p.R:g}, k1 = {p.k1:g}"
+          + (f", kappa = {res.kappa:g}, psi0 = {res.psi0:g}" if res.case == "follower" else "") + "\n")
+        w(f"  {n} x {n} cell centres over {list(res.extent)}, t_final = {res.t_final:g}\n")
+        w(f"  basin fraction = {res.fraction:.6g}, area = {res.area:.6g} (label {res.basin_label})\n")
+        w(f"  counts: {res.counts()}\n")
+        w(f"  {res.seconds:.3g} s, {math.fsum(res.n_rhs.ravel().tolist()) / res.n_rhs.size:.1f} RHS evaluations per trajectory\n")
+        if args.out is not None:
+            w(f"  saved {args.out} (+ {args.out.with_suffix('.json').name})\n")
+        if args.plot is not None:
+            w(f"  plotted {args.plot}\n")
+    return 0

@@ -1,0 +1,49 @@
+"""The fast path: many independent trajectories at compiled speed.
+
+One adaptive DOP853 integrator per trajectory (tableau read from SciPy, step
+control identical to ``solve_ivp``), compiled with Numba and run in parallel over
+trajectories, in the rotating (u, v) frame where the system is time-invariant.
+
+* :func:`leader_table` — integrate evader 0 (the leader) once; followers share it.
+* :mod:`herdkit.engine.labels` — initial conditions → labels (equilibrium index,
+  ESCAPED, COLLIDED, UNDECIDED = −1) with a settle test that cannot be fooled by a
+  slow transient (certified contracting Lyapunov ellipse), plus convergence times.
+* :func:`simulate_flock` — a large flock with outputs at requested times, memory
+  bounded (outputs for a subsample of evaders, or streamed to a .npy file).
+
+Compiled code is cached on disk (``cache=True``): the first call in a fresh
+environment spends ~20 s compiling, later processes load it in about a second.
+"""
+
+from __future__ import annotations
+
+from .batch import LeaderTable, Target, available_workers, certify_target, leader_table
+from .flock import FlockResult, simulate_flock
+from .labels import (
+    COLLIDED,
+    ESCAPED,
+    UNDECIDED,
+    LabelResult,
+    Status,
+    label_circle,
+    label_followers,
+    label_leaders,
+)
+
+__all__ = [
+    "LeaderTable",
+    "Target",
+    "leader_table",
+    "certify_target",
+    "available_workers",
+    "label_circle",
+    "label_followers",
+    "label_leaders",
+    "LabelResult",
+    "Status",
+    "UNDECIDED",
+    "ESCAPED",
+    "COLLIDED",
+    "simulate_flock",
+    "FlockResult",
+]

@@ -1,0 +1,597 @@
+"""Compiled kernels: right-hand sides, the DOP853 stepper, settle certificates, drivers.
+
+Everything here is scalar Numba code for one evader in the rotating (u, v) frame,
+where the system is time-invariant; :mod:`herdkit.engine.batch` runs many of them
+in parallel. The physics is not retyped: the two kernels of :mod:`herdkit.dynamics`
+are compiled as they are.
+
+How the pursuer radius r_p is obtained (``mode``):
+
+``MODE_FIXED``
+    r_p is a constant (the circle law, r_p = R; or a follower once the leader sits
+    at its equilibrium, r_p = R*, used only to certify targets).
+``MODE_OWN``
+    r_p = R e^{k1 (r − κ)} with r the evader's own radius: the evader *is* the
+    leader (κ is per trajectory, e.g. its own initial radius).
+``MODE_TABLE``
+    r_p = R e^{k1 (r0(t) − κ)} with the leader radius r0(t) read from a table on a
+    uniform time grid by cubic Hermite interpolation on (r0, ṙ0): a follower.
+
+The model tuple ``m`` is ``(mode, rp_fixed, R, k1, k, omega, table_dt, table_r,
+table_dr)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from .. import dynamics
+from ._rk import A, B, C, E3, E5, ERROR_EXPONENT, MAX_FACTOR, MIN_FACTOR, N_STAGES, SAFETY
+
+MODE_FIXED = 0
+MODE_OWN = 1
+MODE_TABLE = 2
+MODE_LINEAR = 3  # test problem: (u̇, v̇) = [[m[2], m[3]], [m[4], m[5]]] (u, v)
+
+# Engine status codes (see herdkit.engine.Status for the messages).
+SETTLED = 0
+ESCAPED = 1
+COLLIDED = 2
+T_FINAL = 3
+MAX_STEPS = 4
+STEP_FAILED = 5
+LEADER_LOST = 6
+
+# Labels (Attractors.jl convention: -1 is "could not be decided").
+LABEL_UNDECIDED = -1
+LABEL_ESCAPED = -2
+LABEL_COLLIDED = -3
+
+# Escape rules.
+ESCAPE_BOUND_ONLY = 0  # r >= escape_radius (documented bound)
+ESCAPE_OUTSIDE_FIXED = 1  # r >= rp_fixed: circle-law proof
+ESCAPE_OUTSIDE_TABLE = 2  # r >= max_{s>=t} r_p(s): follower proof
+
+_jit = numba.njit(cache=True, nogil=True)
+_pjit = numba.njit(cache=True, nogil=True, parallel=True)
+_ijit = numba.njit(cache=True, nogil=True, inline="always")
+
+_pursuer_radius = numba.njit(cache=True, inline="always")(dynamics.pursuer_radius_kernel)
+_uv_velocity = numba.njit(cache=True, inline="always")(dynamics.uv_velocity_kernel)
+
+
+@_ijit
+def hermite(t, dt, values, slopes):
+    """Cubic Hermite interpolation of a function sampled at t_i = i·dt with values and slopes."""
+    n = values.shape[0]
+    x = t / dt
+    i = int(math.floor(x))
+    if i > n - 2:
+        i = n - 2
+    if i < 0:
+        i = 0
+    s = x - i
+    s2 = s * s
+    s3 = s2 * s
+    h00 = 2.0 * s3 - 3.0 * s2 + 1.0
+    h10 = s3 - 2.0 * s2 + s
+    h01 = -2.0 * s3 + 3.0 * s2
+    h11 = s3 - s2
+    return h00 * values[i] + h10 * dt * slopes[i] + h01 * values[i + 1] + h11 * dt * slopes[i + 1]
+
+
+@_jit
+def table_index(t, dt, n):
+    """Index i of the grid point at or before t (clamped)."""
+    i = int(math.floor(t / dt))
+    if i > n - 1:
+        i = n - 1
+    if i < 0:
+        i = 0
+    return i
+
+
+@_ijit
+def pursuer_radius_at(t, u, v, kappa, m):
+    mode = m[0]
+    if mode == MODE_FIXED:
+        return m[1]
+    if mode == MODE_OWN:
+        return _pursuer_radius(math.sqrt(u * u + v * v), m[2], m[3], kappa)
+    r0 = hermite(t, m[6], m[7], m[8])
+    return _pursuer_radius(r0, m[2], m[3], kappa)
+
+
+@_ijit
+def rhs(t, u, v, kappa, m):
+    if m[0] == MODE_LINEAR:
+        return m[2] * u + m[3] * v, m[4] * u + m[5] * v
+    rp = pursuer_radius_at(t, u, v, kappa, m)
+    return _uv_velocity(u, v, rp, m[4], m[5])
+
+
+@_ijit
+def rhs_rp(u, v, rp, m):
+    """Velocity with a given pursuer radius (for certificates of perturbed followers)."""
+    return _uv_velocity(u, v, rp, m[4], m[5])
+
+
+@_ijit
+def _rms2(a, b):
+    return math.sqrt(0.5 * (a * a + b * b))
+
+
+@_jit
+def initial_step(t0, u, v, fu, fv, t_bound, rtol, atol, kappa, m):
+    """SciPy's ``select_initial_step`` for DOP853 (error estimator order 7)."""
+    interval = abs(t_bound - t0)
+    if interval == 0.0:
+        return 0.0
+    su = atol + abs(u) * rtol
+    sv = atol + abs(v) * rtol
+    d0 = _rms2(u / su, v / sv)
+    d1 = _rms2(fu / su, fv / sv)
+    if d0 < 1e-5 or d1 < 1e-5:
+        h0 = 1e-6
+    else:
+        h0 = 0.01 * d0 / d1
+    h0 = min(h0, interval)
+    f1u, f1v = rhs(t0 + h0, u + h0 * fu, v + h0 * fv, kappa, m)
+    d2 = _rms2((f1u - fu) / su, (f1v - fv) / sv) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
+    return min(100.0 * h0, h1, interval)
+
+
+@_jit
+def dop853_step(t, u, v, fu, fv, h, Ku, Kv, kappa, m):
+    """One DOP853 step of size h; returns (u_new, v_new, fu_new, fv_new); stages in Ku, Kv.
+
+    Same arithmetic as SciPy's ``rk_step``.
+    """
+    Ku[0] = fu
+    Kv[0] = fv
+    for s in range(1, N_STAGES):
+        du = 0.0
+        dv = 0.0
+        for j in range(s):
+            du += Ku[j] * A[s, j]
+            dv += Kv[j] * A[s, j]
+        Ku[s], Kv[s] = rhs(t + C[s] * h, u + du * h, v + dv * h, kappa, m)
+    bu = 0.0
+    bv = 0.0
+    for j in range(N_STAGES):
+        bu += Ku[j] * B[j]
+        bv += Kv[j] * B[j]
+    un = u + h * bu
+    vn = v + h * bv
+    fun_, fvn = rhs(t + h, un, vn, kappa, m)
+    Ku[N_STAGES] = fun_
+    Kv[N_STAGES] = fvn
+    return un, vn, fun_, fvn
+
+
+@_jit
+def error_norm(u, v, un, vn, h, Ku, Kv, rtol, atol):
+    su = atol + max(abs(u), abs(un)) * rtol
+    sv = atol + max(abs(v), abs(vn)) * rtol
+    e5u = 0.0
+    e5v = 0.0
+    e3u = 0.0
+    e3v = 0.0
+    for j in range(N_STAGES + 1):
+        e5u += Ku[j] * E5[j]
+        e5v += Kv[j] * E5[j]
+        e3u += Ku[j] * E3[j]
+        e3v += Kv[j] * E3[j]
+    e5u /= su
+    e5v /= sv
+    e3u /= su
+    e3v /= sv
+    e5 = e5u * e5u + e5v * e5v
+    e3 = e3u * e3u + e3v * e3v
+    if e5 == 0.0 and e3 == 0.0:
+        return 0.0
+    return abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * 2.0)
+
+
+@_jit
+def advance(t, u, v, fu, fv, h_abs, t_bound, rtol, atol, Ku, Kv, kappa, m):
+    """One accepted adaptive step towards t_bound, as SciPy's ``RungeKutta._step_impl``.
+
+    Returns (ok, t_new, u, v, fu, fv, h_abs_next, n_rhs, n_rejected); ok is False if
+    the step size fell below 10 ulp(t).
+    """
+    min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+    if h_abs < min_step:
+        h_abs = min_step
+    rejected = False
+    n_rhs = 0
+    n_rej = 0
+    while True:
+        if h_abs < min_step:
+            return False, t, u, v, fu, fv, h_abs, n_rhs, n_rej
+        t_new = t + h_abs
+        if t_new - t_bound > 0.0:
+            t_new = t_bound
+        h = t_new - t
+        h_abs = abs(h)
+        un, vn, fun_, fvn = dop853_step(t, u, v, fu, fv, h, Ku, Kv, kappa, m)
+        n_rhs += N_STAGES
+        err = error_norm(u, v, un, vn, h, Ku, Kv, rtol, atol)
+        if not (math.isfinite(un) and math.isfinite(vn) and math.isfinite(fun_) and math.isfinite(fvn)):
+            err = math.inf
+        if err < 1.0:
+            if err == 0.0:
+                factor = MAX_FACTOR
+            else:
+                factor = min(MAX_FACTOR, SAFETY * err**ERROR_EXPONENT)
+            if rejected:
+                factor = min(1.0, factor)
+            h_abs *= factor
+            return True, t_new, un, vn, fun_, fvn, h_abs, n_rhs, n_rej
+        if math.isfinite(err):
+            h_abs *= max(MIN_FACTOR, SAFETY * err**ERROR_EXPONENT)
+        else:
+            h_abs *= MIN_FACTOR
+        rejected = True
+        n_rej += 1
+
+
+# --------------------------------------------------------------------------- certificates
+
+
+@_jit
+def jacobian(u, v, rp, kappa, m):
+    """Central-difference Jacobian of the autonomous field (rp < 0: r_p from the mode)."""
+    hu = 1e-7 * max(1.0, abs(u))
+    hv = 1e-7 * max(1.0, abs(v))
+    if rp < 0.0:
+        a1, b1 = rhs(0.0, u + hu, v, kappa, m)
+        a2, b2 = rhs(0.0, u - hu, v, kappa, m)
+        a3, b3 = rhs(0.0, u, v + hv, kappa, m)
+        a4, b4 = rhs(0.0, u, v - hv, kappa, m)
+    else:
+        a1, b1 = rhs_rp(u + hu, v, rp, m)
+        a2, b2 = rhs_rp(u - hu, v, rp, m)
+        a3, b3 = rhs_rp(u, v + hv, rp, m)
+        a4, b4 = rhs_rp(u, v - hv, rp, m)
+    return (a1 - a2) / (2 * hu), (a3 - a4) / (2 * hv), (b1 - b2) / (2 * hu), (b3 - b4) / (2 * hv)
+
+
+@_jit
+def field(u, v, rp, kappa, m):
+    if rp < 0.0:
+        return rhs(0.0, u, v, kappa, m)
+    return rhs_rp(u, v, rp, m)
+
+
+@_jit
+def newton(u, v, rp, kappa, m, max_move):
+    """Newton iteration for an equilibrium of the autonomous field near (u, v).
+
+    Returns (ok, u*, v*); fails if it moves farther than ``max_move`` or does not converge.
+    """
+    u0, v0 = u, v
+    for _ in range(40):
+        fu, fv = field(u, v, rp, kappa, m)
+        j11, j12, j21, j22 = jacobian(u, v, rp, kappa, m)
+        det = j11 * j22 - j12 * j21
+        if det == 0.0 or not math.isfinite(det):
+            return False, u, v
+        du = (j22 * fu - j12 * fv) / det
+        dv = (-j21 * fu + j11 * fv) / det
+        u -= du
+        v -= dv
+        if not (math.isfinite(u) and math.isfinite(v)):
+            return False, u, v
+        if (u - u0) ** 2 + (v - v0) ** 2 > max_move * max_move:
+            return False, u, v
+        if abs(du) + abs(dv) <= 1e-14 * (1.0 + abs(u) + abs(v)):
+            return True, u, v
+    return True, u, v
+
+
+@_jit
+def lyapunov(j11, j12, j21, j22):
+    """P = Pᵀ with P J + Jᵀ P = −I for a 2×2 Hurwitz J (Cramer's rule on the 3 unknowns)."""
+    # Unknowns (p11, p12, p22):
+    #   2 j11 p11 + 2 j21 p12            = -1
+    #   j12 p11 + (j11 + j22) p12 + j21 p22 = 0
+    #   2 j12 p12 + 2 j22 p22            = -1
+    a = np.array([[2 * j11, 2 * j21, 0.0], [j12, j11 + j22, j21], [0.0, 2 * j12, 2 * j22]])
+    b = np.array([-1.0, 0.0, -1.0])
+    x = np.linalg.solve(a, b)
+    return x[0], x[1], x[2]
+
+
+@_jit
+def vdot_ok(us, vs, p11, p12, p22, level, rp, drp, kappa, m, n_angles, min_clearance):
+    """V̇ = 2 δᵀ P f(x* + δ) < 0 at n_angles points of the ellipse δᵀ P δ = level?
+
+    With ``drp > 0`` (fixed-radius field only) the check is made at r_p − drp, r_p and
+    r_p + drp: the follower field while the leader is still within drp of R*.
+    """
+    l11 = math.sqrt(p11)
+    l21 = p12 / l11
+    l22 = math.sqrt(p22 - l21 * l21)
+    sq = math.sqrt(level)
+    for a in range(n_angles):
+        th = 2.0 * math.pi * (a + 0.5) / n_angles
+        w1 = sq * math.cos(th)
+        w2 = sq * math.sin(th)
+        d2 = w2 / l22
+        d1 = (w1 - l21 * d2) / l11
+        x = us + d1
+        y = vs + d2
+        for q in range(3):
+            if q > 0 and drp <= 0.0:
+                break
+            if rp < 0.0:
+                rp_here = pursuer_radius_at(0.0, x, y, kappa, m)
+                fu, fv = rhs(0.0, x, y, kappa, m)
+            else:
+                rp_here = rp + (q - 1.0) * drp if drp > 0.0 else rp
+                fu, fv = rhs_rp(x, y, rp_here, m)
+            if (x - rp_here) ** 2 + y * y < min_clearance * min_clearance:
+                return False
+            vd = 2.0 * (d1 * (p11 * fu + p12 * fv) + d2 * (p12 * fu + p22 * fv))
+            if not (vd < 0.0):
+                return False
+    return True
+
+
+@_jit
+def certify(u_guess, v_guess, rp, kappa, m, tol, drp, n_levels, n_angles):
+    """Certify a stable equilibrium near (u_guess, v_guess) and its contracting ellipse.
+
+    1. Newton finds x* with f(x*) = 0 (within 10·tol of the guess).
+    2. J(x*) must be Hurwitz (trace < 0 < det); P solves P J + Jᵀ P = −I.
+    3. V(δ) = δᵀ P δ. Levels s_j = s_cap 2^{-j}, j = n_levels−1 … 0, with s_cap = λ_max(P)·tol²
+       (the ellipse that contains the tol-ball), are checked from the inside out for
+       V̇ < 0 at n_angles points; c is the largest level up to which every checked level
+       passes. Inside {V ≤ c} the trajectory cannot leave and converges to x*.
+    4. With drp > 0 the boundary V = c is also checked with r_p perturbed by ±drp.
+
+    Returns (ok, u*, v*, p11, p12, p22, c). rp < 0 means "r_p from the mode" (MODE_OWN).
+    """
+    ok, us, vs = newton(u_guess, v_guess, rp, kappa, m, 10.0 * tol)
+    if not ok:
+        return False, us, vs, 0.0, 0.0, 0.0, 0.0
+    j11, j12, j21, j22 = jacobian(us, vs, rp, kappa, m)
+    tr = j11 + j22
+    det = j11 * j22 - j12 * j21
+    if not (tr < 0.0 and det > 0.0):
+        return False, us, vs, 0.0, 0.0, 0.0, 0.0
+    p11, p12, p22 = lyapunov(j11, j12, j21, j22)
+    if not (p11 > 0.0 and p11 * p22 - p12 * p12 > 0.0):
+        return False, us, vs, 0.0, 0.0, 0.0, 0.0
+    half_tr = 0.5 * (p11 + p22)
+    lam_max = half_tr + math.sqrt(max(0.0, half_tr * half_tr - (p11 * p22 - p12 * p12)))
+    s_cap = lam_max * tol * tol
+    rp_star = pursuer_radius_at(0.0, us, vs, kappa, m) if rp < 0.0 else rp
+    clearance = 0.5 * math.sqrt((us - rp_star) ** 2 + vs * vs)
+    c = 0.0
+    for j in range(n_levels - 1, -1, -1):
+        level = s_cap * 2.0 ** (-j)
+        if not vdot_ok(us, vs, p11, p12, p22, level, rp, 0.0, kappa, m, n_angles, clearance):
+            break
+        c = level
+    if c == 0.0:
+        return False, us, vs, p11, p12, p22, 0.0
+    if drp > 0.0:
+        if not vdot_ok(us, vs, p11, p12, p22, c, rp, drp, kappa, m, n_angles, clearance):
+            return False, us, vs, p11, p12, p22, 0.0
+    return True, us, vs, p11, p12, p22, c
+
+
+# --------------------------------------------------------------------------- drivers
+
+
+@_jit
+def solve_label(u0, v0, kappa, t_final, t_valid, rtol, atol, max_steps, m, targets, own_certify,
+                settle_tol, escape_radius, escape_rule, rpmax_table, collide_d, n_levels, n_angles):
+    """Integrate one evader until it settles, escapes, collides or reaches t_final.
+
+    ``targets`` rows: (u*, v*, p11, p12, p22, c, t_from, tol²) — certified stable
+    equilibria; the trajectory is settled at the first accepted step with t ≥ t_from,
+    |δ|² ≤ tol² and δᵀPδ ≤ c (δ = state − x*). With ``own_certify`` (MODE_OWN, the
+    farthest-evader case, where the equilibrium depends on κ) the certificate is
+    computed here from the state once a Newton step from it is shorter than tol.
+    ``t_valid`` < t_final: the leader table ends there (the leader collided or escaped).
+
+    Returns (u, v, t, status, label, n_steps, n_rhs, n_rejected).
+    """
+    Ku = np.empty(N_STAGES + 1)
+    Kv = np.empty(N_STAGES + 1)
+    t = 0.0
+    u = u0
+    v = v0
+    fu, fv = rhs(t, u, v, kappa, m)
+    n_rhs = 1
+    n_steps = 0
+    n_rej = 0
+    t_end = min(t_final, t_valid)
+    h_abs = initial_step(t, u, v, fu, fv, t_end, rtol, atol, kappa, m)
+    n_rhs += 1
+    tol2 = settle_tol * settle_tol
+    # the trajectory's own certificate (own_certify)
+    have_own = False
+    ou = 0.0
+    ov = 0.0
+    o11 = 0.0
+    o12 = 0.0
+    o22 = 0.0
+    oc = 0.0
+    next_try = 0
+    n_tab = rpmax_table.shape[0]
+    while True:
+        # --- events at the current state
+        rp = pursuer_radius_at(t, u, v, kappa, m)
+        if (u - rp) ** 2 + v * v < collide_d * collide_d:
+            return u, v, t, COLLIDED, LABEL_COLLIDED, n_steps, n_rhs, n_rej
+        r = math.sqrt(u * u + v * v)
+        if r >= escape_radius:
+            return u, v, t, ESCAPED, LABEL_ESCAPED, n_steps, n_rhs, n_rej
+        if escape_rule == ESCAPE_OUTSIDE_FIXED and r >= m[1]:
+            return u, v, t, ESCAPED, LABEL_ESCAPED, n_steps, n_rhs, n_rej
+        if escape_rule == ESCAPE_OUTSIDE_TABLE:
+            if r >= rpmax_table[table_index(t, m[6], n_tab)]:
+                return u, v, t, ESCAPED, LABEL_ESCAPED, n_steps, n_rhs, n_rej
+        for j in range(targets.shape[0]):
+            if t >= targets[j, 6]:
+                du = u - targets[j, 0]
+                dv = v - targets[j, 1]
+                if du * du + dv * dv <= targets[j, 7]:
+                    V = targets[j, 2] * du * du + 2.0 * targets[j, 3] * du * dv + targets[j, 4] * dv * dv
+                    if V <= targets[j, 5]:
+                        return u, v, t, SETTLED, j, n_steps, n_rhs, n_rej
+        if own_certify:
+            if not have_own and n_steps >= next_try:
+                next_try = n_steps + 8
+                j11, j12, j21, j22 = jacobian(u, v, -1.0, kappa, m)
+                n_rhs += 4
+                det = j11 * j22 - j12 * j21
+                if det != 0.0:
+                    su = (j22 * fu - j12 * fv) / det
+                    sv = (-j21 * fu + j11 * fv) / det
+                    if su * su + sv * sv <= tol2:
+                        ok, ou, ov, o11, o12, o22, oc = certify(u, v, -1.0, kappa, m, settle_tol, 0.0,
+                                                                n_levels, n_angles)
+                        n_rhs += 200 + n_levels * n_angles
+                        have_own = ok
+            if have_own:
+                du = u - ou
+                dv = v - ov
+                if du * du + dv * dv <= tol2:
+                    if o11 * du * du + 2.0 * o12 * du * dv + o22 * dv * dv <= oc:
+                        return u, v, t, SETTLED, 0, n_steps, n_rhs, n_rej
+        if t >= t_end:
+            if t_valid < t_final:
+                return u, v, t, LEADER_LOST, LABEL_UNDECIDED, n_steps, n_rhs, n_rej
+            return u, v, t, T_FINAL, LABEL_UNDECIDED, n_steps, n_rhs, n_rej
+        if n_steps >= max_steps:
+            return u, v, t, MAX_STEPS, LABEL_UNDECIDED, n_steps, n_rhs, n_rej
+        ok, t, u, v, fu, fv, h_abs, nr, nj = advance(t, u, v, fu, fv, h_abs, t_end, rtol, atol, Ku, Kv, kappa, m)
+        n_rhs += nr
+        n_rej += nj
+        if not ok:
+            return u, v, t, STEP_FAILED, LABEL_UNDECIDED, n_steps, n_rhs, n_rej
+        n_steps += 1
+
+
+@_pjit
+def batch_label(u0, v0, kappa, t_final, t_valid, rtol, atol, max_steps, m, targets, own_certify, settle_tol,
+                escape_radius, escape_rule, rpmax_table, collide_d, n_levels, n_angles,
+                out_u, out_v, out_t, out_status, out_label, out_steps, out_rhs, out_rej):
+    """:func:`solve_label` for every initial condition, in parallel; κ and escape radius per trajectory."""
+    n = u0.shape[0]
+    for i in numba.prange(n):
+        res = solve_label(u0[i], v0[i], kappa[i], t_final, t_valid, rtol, atol, max_steps, m, targets,
+                          own_certify, settle_tol, escape_radius[i], escape_rule, rpmax_table, collide_d,
+                          n_levels, n_angles)
+        out_u[i] = res[0]
+        out_v[i] = res[1]
+        out_t[i] = res[2]
+        out_status[i] = res[3]
+        out_label[i] = res[4]
+        out_steps[i] = res[5]
+        out_rhs[i] = res[6]
+        out_rej[i] = res[7]
+
+
+@_jit
+def solve_outputs(u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m, collide_d, escape_radius, out, col):
+    """Integrate one evader and write its state at the times ``t_out`` into out[:, col, :].
+
+    Steps are shortened to land exactly on every output time. A collision (closer
+    than collide_d to the pursuer, where the model is singular) or the end of the
+    leader table freezes the state at its last value for the remaining outputs.
+    Returns (status, t_event, escape_time, n_steps, n_rhs); escape_time is the first
+    accepted step with r ≥ escape_radius (inf if none); escaped evaders go on.
+    """
+    Ku = np.empty(N_STAGES + 1)
+    Kv = np.empty(N_STAGES + 1)
+    t = 0.0
+    u = u0
+    v = v0
+    fu, fv = rhs(t, u, v, kappa, m)
+    n_rhs = 1
+    n_steps = 0
+    n_out = t_out.shape[0]
+    t_last = min(t_out[n_out - 1], t_valid)
+    h_abs = initial_step(t, u, v, fu, fv, t_last, rtol, atol, kappa, m) if t_last > 0.0 else 1.0
+    n_rhs += 1
+    esc_t = math.inf
+    k = 0
+    status = T_FINAL
+    t_ev = t_out[n_out - 1]
+    while k < n_out:
+        while k < n_out and t_out[k] <= t:
+            out[k, col, 0] = u
+            out[k, col, 1] = v
+            k += 1
+        if k >= n_out:
+            break
+        rp = pursuer_radius_at(t, u, v, kappa, m)
+        if (u - rp) ** 2 + v * v < collide_d * collide_d:
+            status = COLLIDED
+            t_ev = t
+            break
+        if esc_t == math.inf and u * u + v * v >= escape_radius * escape_radius:
+            esc_t = t
+        if t >= t_valid:
+            status = LEADER_LOST
+            t_ev = t
+            break
+        if n_steps >= max_steps:
+            status = MAX_STEPS
+            t_ev = t
+            break
+        bound = min(t_out[k], t_valid)
+        ok, t, u, v, fu, fv, h_abs, nr, nj = advance(t, u, v, fu, fv, h_abs, bound, rtol, atol, Ku, Kv, kappa, m)
+        n_rhs += nr
+        if not ok:
+            status = STEP_FAILED
+            t_ev = t
+            break
+        n_steps += 1
+    while k < n_out:
+        out[k, col, 0] = u
+        out[k, col, 1] = v
+        k += 1
+    return status, t_ev, esc_t, n_steps, n_rhs
+
+
+@_pjit
+def batch_outputs(u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m, collide_d, escape_radius, out,
+                  out_status, out_tev, out_tesc, out_steps, out_rhs):
+    n = u0.shape[0]
+    for i in numba.prange(n):
+        res = solve_outputs(u0[i], v0[i], kappa, t_out, t_valid, rtol, atol, max_steps, m, collide_d,
+                            escape_radius, out, i)
+        out_status[i] = res[0]
+        out_tev[i] = res[1]
+        out_tesc[i] = res[2]
+        out_steps[i] = res[3]
+        out_rhs[i] = res[4]
+
+
+@_jit
+def fixed_step_solve(u0, v0, h, n_steps, kappa, m):
+    """n_steps DOP853 steps of size h (no error control): for the convergence-order test."""
+    Ku = np.empty(N_STAGES + 1)
+    Kv = np.empty(N_STAGES + 1)
+    t = 0.0
+    u = u0
+    v = v0
+    fu, fv = rhs(t, u, v, kappa, m)
+    for _ in range(n_steps):
+        u, v, fu, fv = dop853_step(t, u, v, fu, fv, h, Ku, Kv, kappa, m)
+        t += h
+    return u, v

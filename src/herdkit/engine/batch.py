@@ -1,0 +1,470 @@
+"""Python side of the engine: leader tables, certified targets, chunked parallel runs."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Iterator, Sequence
+
+import numba
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..dynamics import pursuer_radius, radial_velocity, rhs_uv
+from ..params import HerdingParams
+from . import _kernels as K
+
+__all__ = [
+    "LeaderTable",
+    "Target",
+    "leader_table",
+    "certify_target",
+    "circle_model",
+    "own_model",
+    "table_model",
+    "fixed_model",
+    "run_label",
+    "run_outputs",
+    "workers_context",
+    "available_workers",
+    "DEFAULT_CHUNK",
+    "N_LEVELS",
+    "N_ANGLES",
+]
+
+Array = NDArray[np.float64]
+_EMPTY = np.zeros(2)
+N_LEVELS = 31
+"""Lyapunov levels checked by a certificate: s_cap·2^-j, j = 0…30 (radii down to 2^-15·tol)."""
+N_ANGLES = 48
+"""Points per level at which V̇ < 0 is checked."""
+DEFAULT_CHUNK = 1 << 15
+"""Trajectories per compiled call; the progress callback runs between chunks."""
+
+
+def available_workers() -> int:
+    """Threads Numba may use (NUMBA_NUM_THREADS, by default the number of cores)."""
+    return int(numba.config.NUMBA_NUM_THREADS)
+
+
+def _check_workers(workers: int | None) -> int:
+    limit = available_workers()
+    if workers is None:
+        return limit
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)):
+        raise TypeError(f"`workers` must be a positive integer, got {type(workers).__name__}.")
+    if workers < 1:
+        raise ValueError(f"`workers` must be at least 1, got {workers}.")
+    if workers > limit:
+        raise ValueError(
+            f"`workers` = {workers} exceeds the {limit} threads available here (NUMBA_NUM_THREADS); give at most {limit}."
+        )
+    return int(workers)
+
+
+@contextlib.contextmanager
+def workers_context(workers: int | None) -> Iterator[int]:
+    """Run Numba's parallel loops on ``workers`` threads, with dynamic scheduling."""
+    n = _check_workers(workers)
+    old = numba.get_num_threads()
+    numba.set_num_threads(n)
+    # Trajectories differ widely in cost (an escape is decided in one step, a slow
+    # spiral in thousands): hand them out in small chunks, not one block per thread.
+    old_chunk = numba.get_parallel_chunksize()
+    numba.set_parallel_chunksize(16)
+    try:
+        yield n
+    finally:
+        numba.set_parallel_chunksize(old_chunk)
+        numba.set_num_threads(old)
+
+
+# --------------------------------------------------------------------------- models
+
+
+def fixed_model(params: HerdingParams, rp: float) -> tuple:
+    """Evaders with the pursuer at the constant radius rp (the circle law: rp = R)."""
+    return (K.MODE_FIXED, float(rp), params.R, params.k1, params.k, params.omega, 1.0, _EMPTY, _EMPTY)
+
+
+def circle_model(params: HerdingParams) -> tuple:
+    return fixed_model(params, params.R)
+
+
+def own_model(params: HerdingParams) -> tuple:
+    """The evader is the leader: r_p = R e^{k1 (r − κ)} of its own radius r."""
+    return (K.MODE_OWN, 0.0, params.R, params.k1, params.k, params.omega, 1.0, _EMPTY, _EMPTY)
+
+
+def table_model(params: HerdingParams, table: "LeaderTable") -> tuple:
+    """Followers of a leader whose radius is read from ``table``."""
+    return (K.MODE_TABLE, 0.0, params.R, params.k1, params.k, params.omega, table.dt, table.r, table.dr)
+
+
+# --------------------------------------------------------------------------- targets
+
+
+@dataclass(frozen=True)
+class Target:
+    """An equilibrium of one evader's field in the (u, v) frame.
+
+    ``stable`` is the engine's own finding (Jacobian Hurwitz and a contracting
+    Lyapunov ellipse found: ``P`` solves P J + Jᵀ P = −I and V̇ < 0 was checked on
+    the ellipses δᵀPδ = s for s ≤ ``level``); ``t_from`` is the earliest time from
+    which a trajectory within ``tol`` of it and inside the ellipse counts as
+    settled (0 unless the field still depends on a leader that is settling).
+    """
+
+    u: float
+    v: float
+    stable: bool
+    pursuer_radius: float
+    P: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    level: float = 0.0
+    t_from: float = math.inf
+    tol: float = 0.0
+    max_drp: float = 0.0
+
+    @property
+    def r(self) -> float:
+        return math.hypot(self.u, self.v)
+
+    @property
+    def psi(self) -> float:
+        return math.atan2(self.v, self.u)
+
+    def row(self) -> list[float]:
+        return [self.u, self.v, *self.P, self.level, self.t_from, self.tol * self.tol]
+
+    def to_dict(self) -> dict:
+        return {
+            "u": self.u,
+            "v": self.v,
+            "r": self.r,
+            "psi": self.psi,
+            "stable": self.stable,
+            "pursuer_radius": self.pursuer_radius,
+            "lyapunov_P": list(self.P),
+            "certified_level": self.level,
+            "settle_from_t": self.t_from if math.isfinite(self.t_from) else None,
+            "settle_tol": self.tol,
+        }
+
+
+def certify_target(
+    params: HerdingParams,
+    u: float,
+    v: float,
+    *,
+    rp: float | None = None,
+    kappa: float = 0.0,
+    tol: float,
+    drp: float = 0.0,
+) -> Target:
+    """Polish an equilibrium guess by Newton and certify it (see ``_kernels.certify``).
+
+    ``rp`` given: the field with the pursuer fixed at radius rp; otherwise the
+    leader's own field with this κ. A guess that is not near an equilibrium raises.
+    """
+    if rp is None:
+        m, rp_arg = own_model(params), -1.0
+    else:
+        m, rp_arg = fixed_model(params, rp), float(rp)
+    ok, us, vs, p11, p12, p22, c = K.certify(float(u), float(v), rp_arg, float(kappa), m, float(tol), float(drp),
+                                            N_LEVELS, N_ANGLES)
+    if not ok:
+        found, us, vs = K.newton(float(u), float(v), rp_arg, float(kappa), m, 10.0 * tol + 1e-3)
+        if not found:
+            raise ValueError(f"no equilibrium of the field near (u, v) = ({u:.6g}, {v:.6g}).")
+        rp_star = float(pursuer_radius(math.hypot(us, vs), params, kappa)) if rp is None else float(rp)
+        return Target(float(us), float(vs), False, rp_star, tol=tol)
+    rp_star = float(pursuer_radius(math.hypot(us, vs), params, kappa)) if rp is None else float(rp)
+    return Target(float(us), float(vs), True, rp_star, (float(p11), float(p12), float(p22)), float(c), 0.0, tol)
+
+
+def _targets_array(targets: Sequence[Target]) -> Array:
+    rows = [t.row() for t in targets if t.stable and math.isfinite(t.t_from)]
+    return np.array(rows, dtype=float).reshape(-1, 8)
+
+
+# --------------------------------------------------------------------------- leader table
+
+
+@dataclass(frozen=True)
+class LeaderTable:
+    """The leader's radius on a uniform grid t_i = i·dt, shared by all followers.
+
+    Followers read r0(t) by cubic Hermite interpolation on (r0, ṙ0), whose error is
+    at most dt⁴/384 · max|r0''''| per interval (dt = 2^-10 by default; measured in
+    the tests). ``t_valid`` < t_final when the leader collided or escaped there.
+    After ``settle_time`` the leader is provably inside a contracting Lyapunov
+    ellipse of its equilibrium ``equilibrium``; ``drp[i]`` bounds |r_p(s) − R*| for
+    all s ≥ t_i (inf before settling) and ``rpmax[i]`` bounds r_p(s) for all s ≥ t_i
+    (inf if the leader never settles): an evader with r ≥ rpmax has ṙ > 0 for ever.
+    """
+
+    params: HerdingParams
+    kappa: float
+    start: tuple[float, float]
+    dt: float
+    t: Array
+    uv: Array
+    r: Array
+    dr: Array
+    drp: Array
+    rpmax: Array
+    t_valid: float
+    status: int
+    settle_time: float
+    equilibrium: Target | None
+    n_rhs: int
+
+    @property
+    def settled(self) -> bool:
+        return self.equilibrium is not None and math.isfinite(self.settle_time)
+
+    @property
+    def pursuer_radius_star(self) -> float:
+        return self.equilibrium.pursuer_radius if self.equilibrium is not None else math.nan
+
+    def r_at(self, t: ArrayLike) -> Array:
+        """r0(t) as the followers see it (Hermite interpolation)."""
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        return np.array([K.hermite(x, self.dt, self.r, self.dr) for x in tt]).reshape(np.shape(t))
+
+
+def leader_table(
+    params: HerdingParams,
+    leader: ArrayLike,
+    t_final: float,
+    *,
+    kappa: float | None = None,
+    dt: float | None = None,
+    rtol: float = 1e-12,
+    atol: float = 1e-14,
+    settle_tol: float | None = None,
+    collision_distance: float | None = None,
+    escape_radius: float | None = None,
+) -> LeaderTable:
+    """Integrate the leader once (tight tolerances), sample r0 and ṙ0 on a fine grid.
+
+    ``kappa`` defaults to the leader's initial radius (it is the farthest evader).
+    """
+    u0, v0 = (float(x) for x in np.asarray(leader, dtype=float).reshape(2))
+    kappa = math.hypot(u0, v0) if kappa is None else float(kappa)
+    if dt is None:
+        dt = max(2.0**-10, t_final / 2**20)
+    n = int(math.ceil(t_final / dt)) + 1
+    dt = t_final / (n - 1)
+    grid = np.arange(n) * dt
+    grid[-1] = t_final
+    settle_tol = 1e-3 * params.R if settle_tol is None else float(settle_tol)
+    delta = 1e-6 * params.R if collision_distance is None else float(collision_distance)
+    esc = 10.0 * max(params.R, kappa) if escape_radius is None else float(escape_radius)
+    if params.is_circle_law:
+        esc = min(esc, params.R)
+    m = own_model(params)
+    out = np.empty((n, 1, 2))
+    status, t_ev, t_esc, _, n_rhs = K.solve_outputs(u0, v0, kappa, grid, math.inf, rtol, atol, 50_000_000, m, delta,
+                                                    esc, out, 0)
+    t_valid = t_final
+    if status != K.T_FINAL:
+        t_valid = float(t_ev)
+    if math.isfinite(t_esc):
+        t_valid = min(t_valid, float(t_esc))
+    uv = out[:, 0, :]
+    r = np.hypot(uv[:, 0], uv[:, 1])
+    dr = radial_velocity(uv, rhs_uv(uv[:, None, :], params, kappa, 0)[:, 0, :])
+    rp = pursuer_radius(r, params, kappa)
+    drp = np.full(n, np.inf)
+    rpmax = np.full(n, np.inf)
+    settle_time = math.inf
+    eq: Target | None = None
+    if t_valid >= t_final:
+        try:
+            cand = certify_target(params, uv[-1, 0], uv[-1, 1], kappa=kappa, tol=settle_tol)
+        except ValueError:
+            cand = None
+        if cand is not None and cand.stable:
+            d = uv - np.array([cand.u, cand.v])
+            p11, p12, p22 = cand.P
+            V = p11 * d[:, 0] ** 2 + 2 * p12 * d[:, 0] * d[:, 1] + p22 * d[:, 1] ** 2
+            inside = (np.hypot(d[:, 0], d[:, 1]) <= settle_tol) & (V <= cand.level)
+            # by the certificate the sublevel set cannot be left; take the start of the
+            # final run of "inside" samples
+            if inside[-1]:
+                i_l = int(n - np.argmin(inside[::-1])) if not inside.all() else 0
+                settle_time = float(grid[i_l])
+                eq = Target(cand.u, cand.v, True, cand.pursuer_radius, cand.P, cand.level, settle_time, settle_tol)
+                lam_min = 0.5 * (p11 + p22) - math.sqrt(0.25 * (p11 - p22) ** 2 + p12**2)
+                vmax_future = np.maximum.accumulate(V[::-1])[::-1]
+                rho = np.sqrt(vmax_future / lam_min) * (1 + 1e-9) + 1e-12
+                r_star = eq.pursuer_radius
+                bound = r_star * np.expm1(params.k1 * rho)
+                drp[i_l:] = bound[i_l:]
+                # r_p between samples: add one step's worth of |ṙp| (ṙp = k1 r_p ṙ0)
+                rp_hi = rp + dt * params.k1 * rp * np.abs(dr)
+                tail = r_star + bound[-1]
+                rpmax = np.maximum(np.maximum.accumulate(rp_hi[::-1])[::-1], tail)
+                rpmax[i_l:] = np.minimum(rpmax[i_l:], r_star + bound[i_l:] + 1e-12)
+    return LeaderTable(
+        params=params,
+        kappa=kappa,
+        start=(u0, v0),
+        dt=dt,
+        t=grid,
+        uv=uv,
+        r=np.ascontiguousarray(r),
+        dr=np.ascontiguousarray(dr),
+        drp=drp,
+        rpmax=np.ascontiguousarray(rpmax),
+        t_valid=t_valid,
+        status=int(status),
+        settle_time=settle_time,
+        equilibrium=eq,
+        n_rhs=int(n_rhs),
+    )
+
+
+def follower_target(params: HerdingParams, table: LeaderTable, u: float, v: float, *, tol: float) -> Target:
+    """A follower's equilibrium with the leader settled (r_p → R*), with the time from
+    which it may be used: the largest leader deviation drp for which the boundary of
+    the certified ellipse still contracts is found by bisection; t_from is the first
+    table time with drp(t) ≤ that value."""
+    if not table.settled:
+        raise ValueError("the leader does not settle within t_final, so followers have no equilibrium to reach.")
+    r_star = table.pursuer_radius_star
+    base = certify_target(params, u, v, rp=r_star, tol=tol)
+    if not base.stable:
+        return base
+    m = fixed_model(params, r_star)
+    lo, hi = 0.0, 1e-2 * r_star
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        ok = K.vdot_ok(base.u, base.v, *base.P, base.level, r_star, mid, 0.0, m, N_ANGLES,
+                       0.5 * math.hypot(base.u - r_star, base.v))
+        lo, hi = (mid, hi) if ok else (lo, mid)
+    max_drp = lo
+    good = np.flatnonzero(table.drp <= max_drp) if max_drp > 0 else np.array([], dtype=int)
+    t_from = float(table.t[good[0]]) if good.size else math.inf
+    return Target(base.u, base.v, True, r_star, base.P, base.level, t_from, tol, max_drp)
+
+
+# --------------------------------------------------------------------------- runs
+
+
+@dataclass
+class RunStats:
+    seconds: float = 0.0
+    compile_seconds: float = 0.0
+    workers: int = 1
+
+
+def run_label(
+    u0: Array,
+    v0: Array,
+    kappa: Array,
+    *,
+    model: tuple,
+    t_final: float,
+    t_valid: float = math.inf,
+    rtol: float,
+    atol: float,
+    targets: Sequence[Target] = (),
+    own_certify: bool = False,
+    settle_tol: float,
+    escape_radius: Array,
+    escape_rule: int,
+    rpmax: Array | None = None,
+    collision_distance: float,
+    max_steps: int = 1_000_000,
+    workers: int | None = None,
+    chunk: int = DEFAULT_CHUNK,
+    progress: Callable[[int], None] | None = None,
+) -> dict[str, np.ndarray]:
+    """Run :func:`_kernels.solve_label` over all initial conditions, chunk by chunk, in parallel."""
+    n = u0.shape[0]
+    out = {
+        "u": np.empty(n),
+        "v": np.empty(n),
+        "t": np.empty(n),
+        "status": np.empty(n, dtype=np.int8),
+        "label": np.empty(n, dtype=np.int32),
+        "n_steps": np.empty(n, dtype=np.int64),
+        "n_rhs": np.empty(n, dtype=np.int64),
+        "n_rejected": np.empty(n, dtype=np.int64),
+    }
+    tarr = _targets_array(targets)
+    rpm = np.ascontiguousarray(rpmax if rpmax is not None else np.full(1, np.inf), dtype=float)
+    u0 = np.ascontiguousarray(u0, dtype=float)
+    v0 = np.ascontiguousarray(v0, dtype=float)
+    kappa = np.ascontiguousarray(np.broadcast_to(kappa, (n,)), dtype=float)
+    esc = np.ascontiguousarray(np.broadcast_to(escape_radius, (n,)), dtype=float)
+    with workers_context(workers):
+        for a in range(0, n, chunk):
+            b = min(n, a + chunk)
+            K.batch_label(u0[a:b], v0[a:b], kappa[a:b], float(t_final), float(t_valid), float(rtol), float(atol),
+                          int(max_steps), model, tarr, bool(own_certify), float(settle_tol), esc[a:b],
+                          int(escape_rule), rpm, float(collision_distance), N_LEVELS, N_ANGLES,
+                          out["u"][a:b], out["v"][a:b], out["t"][a:b], out["status"][a:b], out["label"][a:b],
+                          out["n_steps"][a:b], out["n_rhs"][a:b], out["n_rejected"][a:b])
+            if progress is not None:
+                progress(b - a)
+    return out
+
+
+def run_outputs(
+    u0: Array,
+    v0: Array,
+    kappa: float,
+    t_out: Array,
+    out: np.ndarray,
+    *,
+    model: tuple,
+    t_valid: float = math.inf,
+    rtol: float,
+    atol: float,
+    collision_distance: float,
+    escape_radius: float,
+    max_steps: int = 10_000_000,
+    workers: int | None = None,
+    chunk: int = DEFAULT_CHUNK,
+    progress: Callable[[int], None] | None = None,
+    sink: Callable[[int, int, np.ndarray], None] | None = None,
+) -> dict[str, np.ndarray]:
+    """Integrate evaders with outputs at ``t_out``.
+
+    ``out`` is either an array of shape (len(t_out), n, 2) to fill, or None with a
+    ``sink(a, b, block)`` that receives each chunk's block (len(t_out), b − a, 2) —
+    the memory-bounded path (the block is reused between chunks).
+    """
+    n = u0.shape[0]
+    info = {
+        "status": np.empty(n, dtype=np.int8),
+        "t_event": np.empty(n),
+        "t_escape": np.empty(n),
+        "n_steps": np.empty(n, dtype=np.int64),
+        "n_rhs": np.empty(n, dtype=np.int64),
+    }
+    t_out = np.ascontiguousarray(t_out, dtype=float)
+    block = None
+    with workers_context(workers):
+        for a in range(0, n, chunk):
+            b = min(n, a + chunk)
+            if out is not None:
+                target = out[:, a:b, :]
+            else:
+                if block is None or block.shape[1] != b - a:
+                    block = np.empty((t_out.size, b - a, 2))
+                target = block
+            K.batch_outputs(np.ascontiguousarray(u0[a:b]), np.ascontiguousarray(v0[a:b]), float(kappa), t_out,
+                            float(t_valid), float(rtol), float(atol), int(max_steps), model,
+                            float(collision_distance), float(escape_radius), target, info["status"][a:b],
+                            info["t_event"][a:b], info["t_escape"][a:b], info["n_steps"][a:b], info["n_rhs"][a:b])
+            if sink is not None:
+                sink(a, b, target)
+            if progress is not None:
+                progress(b - a)
+    return info

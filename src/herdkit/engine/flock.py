@@ -1,0 +1,199 @@
+"""Large flocks through the engine: outputs at requested times, memory bounded."""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .. import frames
+from ..params import HerdingParams, as_flock, kappa_of, leader_of
+from . import _kernels as K
+from .batch import circle_model, leader_table, run_outputs, table_model
+
+__all__ = ["FlockResult", "simulate_flock", "DEFAULT_MAX_MEMORY"]
+
+DEFAULT_MAX_MEMORY = 2 * 1024**3
+"""Largest in-memory output (bytes) before :func:`simulate_flock` asks for ``store`` or ``out``."""
+
+
+@dataclass
+class FlockResult:
+    """A flock simulated by the engine.
+
+    Attributes
+    ----------
+    t : (T,) output times.
+    uv : (T, m, 2) positions in the rotating frame of the ``stored`` evaders, or None
+        when streamed to ``path`` (open it with ``numpy.load(path, mmap_mode="r")``,
+        shape (T, n, 2), also in uv).
+    stored : (m,) indices of the evaders in ``uv``.
+    final_uv : (n, 2) every evader's state at t[-1] (uv).
+    status : (n,) int8 engine status (T_FINAL = 3 when the run reached t[-1];
+        COLLIDED = 2: frozen at the collision point, which the model cannot pass).
+    t_escape : (n,) first output-step time with r ≥ escape radius (inf if never);
+        escaped evaders are integrated on.
+    n_steps, n_rhs : (n,) work per evader.
+    """
+
+    params: HerdingParams
+    kappa: float
+    leader: int
+    t: NDArray[np.float64]
+    uv: NDArray[np.float64] | None
+    stored: NDArray[np.int64]
+    final_uv: NDArray[np.float64]
+    status: NDArray[np.int8]
+    t_escape: NDArray[np.float64]
+    n_steps: NDArray[np.int64]
+    n_rhs: NDArray[np.int64]
+    escape_radius: float
+    path: Path | None
+    seconds: float
+    info: dict = field(default_factory=dict)
+
+    @property
+    def n_evaders(self) -> int:
+        return int(self.final_uv.shape[0])
+
+    def positions(self, frame: str = "xy") -> NDArray[np.float64]:
+        """Stored positions (T, m, 2) in ``"uv"`` or the inertial ``"xy"`` frame."""
+        if self.uv is None:
+            raise ValueError("positions were streamed to a file; load it with numpy.load(result.path, mmap_mode='r').")
+        if frame == "uv":
+            return self.uv
+        if frame == "xy":
+            return frames.uv_to_xy(self.uv, self.t[:, None], self.params.omega)
+        raise ValueError(f"`frame` must be 'uv' or 'xy', got {frame!r}.")
+
+
+def simulate_flock(
+    params: HerdingParams,
+    evaders: ArrayLike,
+    t_eval: ArrayLike,
+    *,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    store: int | ArrayLike | None = None,
+    out: str | os.PathLike | None = None,
+    collision_distance: float | None = None,
+    escape_radius: float | None = None,
+    max_memory: int = DEFAULT_MAX_MEMORY,
+    workers: int | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> FlockResult:
+    """Simulate a (large) flock with the engine and return positions at ``t_eval``.
+
+    The leader (initially farthest evader) is integrated once with tight tolerances
+    into a table; every evader, the leader included, is then integrated against it
+    (under the circle law all are independent). Steps land exactly on the output
+    times.
+
+    Memory: the full output is T·n·2 doubles. Either keep it in memory (default,
+    refused above ``max_memory`` bytes), keep only ``store`` evaders (an int: that
+    many evenly spaced indices; or an index array), or stream the full output to
+    ``out`` (a ``.npy`` file written chunk by chunk through a memory map, renamed
+    into place when complete). The final state of every evader is always returned.
+    """
+    flock = as_flock(evaders)
+    n = flock.shape[0]
+    t_out = np.asarray(t_eval, dtype=float)
+    if t_out.ndim != 1 or t_out.size == 0 or not np.all(np.isfinite(t_out)) or t_out[0] < 0:
+        raise ValueError("`t_eval` must be a non-empty 1-D array of finite times ≥ 0.")
+    if np.any(np.diff(t_out) <= 0):
+        raise ValueError("`t_eval` must be strictly increasing.")
+    t_final = float(t_out[-1])
+    leader = leader_of(flock)
+    kappa = kappa_of(flock)
+    delta = 1e-6 * params.R if collision_distance is None else float(collision_distance)
+    esc = 10.0 * max(params.R, kappa) if escape_radius is None else float(escape_radius)
+    if params.is_circle_law and escape_radius is None:
+        esc = params.R
+    if out is not None and store is not None:
+        raise ValueError("give either `store` (keep some evaders in memory) or `out` (stream all to a file), not both.")
+    if store is None:
+        stored = np.arange(n)
+    elif np.ndim(store) == 0:
+        m = int(store)
+        if m < 1:
+            raise ValueError(f"`store` must be at least 1, got {m}.")
+        stored = np.unique(np.linspace(0, n - 1, min(m, n)).round().astype(np.int64))
+    else:
+        stored = np.unique(np.asarray(store, dtype=np.int64))
+        if stored.size == 0 or stored[0] < 0 or stored[-1] >= n:
+            raise ValueError(f"`store` indices must lie in [0, {n - 1}].")
+    need = t_out.size * (n if out is not None else stored.size) * 16
+    if out is None and need > max_memory:
+        raise ValueError(
+            f"the output would need {need / 1024**3:.2f} GiB (T = {t_out.size} times × {stored.size} evaders × 2 × 8 bytes), "
+            f"more than max_memory = {max_memory / 1024**3:.2f} GiB; keep fewer evaders with `store` or stream with `out`."
+        )
+    t_start = time.perf_counter()
+    info: dict = {}
+    if params.is_circle_law:
+        model = circle_model(params)
+        t_valid = math.inf
+    else:
+        table = leader_table(params, flock[leader], max(t_final, 1e-9), kappa=kappa, collision_distance=delta,
+                             escape_radius=escape_radius)
+        model = table_model(params, table)
+        t_valid = table.t_valid if table.t_valid < t_final else math.inf
+        info.update(leader_settle_time=table.settle_time, leader_n_rhs=table.n_rhs, table_dt=table.dt)
+    final = np.empty((n, 2))
+    path = None
+    if out is not None:
+        path = Path(out)
+        if path.suffix.lower() != ".npy":
+            raise ValueError(f"`out` must end in .npy, got {str(path)!r}.")
+        tmp = path.with_name(f".{path.name}.partial.npy")
+        mm = np.lib.format.open_memmap(tmp, mode="w+", dtype=np.float64, shape=(t_out.size, n, 2))
+        uv = None
+    else:
+        full = store is None
+        uv = np.empty((t_out.size, stored.size, 2)) if not full else np.empty((t_out.size, n, 2))
+
+    def sink(a: int, b: int, block: np.ndarray) -> None:
+        final[a:b] = block[-1]
+        if out is not None:
+            mm[:, a:b, :] = block
+        elif store is not None:
+            sel = stored[(stored >= a) & (stored < b)]
+            if sel.size:
+                pos = np.searchsorted(stored, sel)
+                uv[:, pos, :] = block[:, sel - a, :]
+
+    try:
+        res = run_outputs(flock[:, 0], flock[:, 1], kappa, t_out, uv if (out is None and store is None) else None,
+                          model=model, t_valid=t_valid, rtol=rtol, atol=atol, collision_distance=delta,
+                          escape_radius=esc, workers=workers, progress=progress, sink=sink)
+        if out is not None:
+            mm.flush()
+            del mm
+            os.replace(tmp, path)
+    except BaseException:
+        if out is not None:
+            Path(tmp).unlink(missing_ok=True)
+        raise
+    return FlockResult(
+        params=params,
+        kappa=kappa,
+        leader=leader,
+        t=t_out,
+        uv=uv,
+        stored=stored,
+        final_uv=final,
+        status=res["status"],
+        t_escape=res["t_escape"],
+        n_steps=res["n_steps"],
+        n_rhs=res["n_rhs"],
+        escape_radius=esc,
+        path=path,
+        seconds=time.perf_counter() - t_start,
+        info=info,
+    )

@@ -1,0 +1,507 @@
+"""Brute-force basin maps on an N×N grid of initial conditions (the paper's Figs 3-4).
+
+Three cases, all in the (u, v) frame at t = 0 (which is the xy frame at t = 0):
+
+``follower``
+    S^i(κ, ψ0(0)) — every grid point is a follower i of the leader (evader 0)
+    started at (κ cos ψ0, κ sin ψ0); the leader is integrated once and shared.
+    Paper Fig 3 (κ = 1, ψ0 = 0). Grid points farther out than κ are still treated
+    as followers of the given leader, as in the figure.
+``farthest``
+    the actual S of evader 0: every grid point is the leader with κ equal to its
+    own radius (brute-force region of Fig 4). Each trajectory certifies its own
+    equilibrium (it depends on κ); label 0 is "reached the stable equilibrium set R_E".
+``circle``
+    one evader under the circle law (k1 = 0): the basin of (r_s2, ψ_s2).
+
+Grid coordinates are **cell centres**: the extent [xmin, xmax] × [ymin, ymax] is
+cut into N×N equal cells and ``x[j] = xmin + (j + ½)(xmax − xmin)/N`` (same for y);
+``labels[i, j]`` belongs to the point (x[j], y[i]) (row = y, as in an image).
+``fraction`` is the share of cells in the basin; ``area`` = fraction × extent area.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._io import load_npz_with_sidecar, save_npz_with_sidecar
+from ..params import HerdingParams
+
+# Label values of herdkit.engine.labels (the engine, and Numba, load on first use).
+UNDECIDED, ESCAPED, COLLIDED = -1, -2, -3
+
+__all__ = ["basin", "BasinResult", "plot_basin", "CASES", "grid_memory_bytes", "MAX_GRID_BYTES"]
+
+CASES = ("follower", "farthest", "circle")
+BYTES_PER_CELL = 80
+"""Memory per grid cell while computing (initial point, labels, times, status, work counters, final state)."""
+MAX_GRID_BYTES = 8 * 1024**3
+"""Largest grid accepted (``grid_memory_bytes``): 8 GiB, about N = 10 000."""
+
+
+def grid_memory_bytes(n: int) -> int:
+    return int(n) * int(n) * BYTES_PER_CELL
+
+
+def _finite(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"`{name}` must be a real number, got {type(value).__name__}.")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"`{name}` must be finite, got {value}.")
+    return value
+
+
+def check_grid(grid: Any) -> int:
+    if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)):
+        raise TypeError(f"`grid` must be an integer N ≥ 2 (an N×N grid), got {type(grid).__name__}.")
+    n = int(grid)
+    if n < 2:
+        raise ValueError(f"`grid` must be at least 2 (an N×N grid of cells), got {n}.")
+    need = grid_memory_bytes(n)
+    if need > MAX_GRID_BYTES:
+        raise ValueError(
+            f"`grid` = {n} would need about {need / 1024**3:.1f} GiB ({n}×{n} cells × {BYTES_PER_CELL} bytes), "
+            f"more than the {MAX_GRID_BYTES / 1024**3:.0f} GiB allowed; use a smaller grid or tile the extent."
+        )
+    return n
+
+
+def check_extent(extent: Any) -> tuple[float, float, float, float]:
+    try:
+        vals = [v for v in extent]
+    except TypeError:
+        raise TypeError("`extent` must be (xmin, xmax, ymin, ymax).") from None
+    if len(vals) != 4:
+        raise ValueError(f"`extent` must have four values (xmin, xmax, ymin, ymax), got {len(vals)}.")
+    xmin, xmax, ymin, ymax = (_finite(n, v) for n, v in zip(("xmin", "xmax", "ymin", "ymax"), vals))
+    if not xmin < xmax:
+        raise ValueError(f"`extent` needs xmin < xmax, got xmin = {xmin:g}, xmax = {xmax:g}.")
+    if not ymin < ymax:
+        raise ValueError(f"`extent` needs ymin < ymax, got ymin = {ymin:g}, ymax = {ymax:g}.")
+    return xmin, xmax, ymin, ymax
+
+
+def cell_centres(extent: tuple[float, float, float, float], n: int) -> tuple[np.ndarray, np.ndarray]:
+    xmin, xmax, ymin, ymax = extent
+    x = xmin + (np.arange(n) + 0.5) * ((xmax - xmin) / n)
+    y = ymin + (np.arange(n) + 0.5) * ((ymax - ymin) / n)
+    return x, y
+
+
+@dataclass
+class BasinResult:
+    """A basin map on an N×N grid (see the module docstring for the cases and grid).
+
+    Attributes
+    ----------
+    case : str
+    params : HerdingParams
+    kappa, psi0 : float or None
+        The leader's start (follower case); None otherwise.
+    extent : (xmin, xmax, ymin, ymax)
+    x, y : (N,) cell-centre coordinates; ``labels[i, j]`` is the point (x[j], y[i]).
+    labels : int32 (N, N)
+        Index into ``equilibria`` of the equilibrium reached, or −2 escaped,
+        −3 collided, −1 undecided (never guessed).
+    times : float (N, N)
+        Time at which the label was decided (convergence, escape or collision);
+        where the run stopped for undecided cells.
+    status : int8 (N, N)
+        :class:`herdkit.engine.Status` code.
+    n_steps, n_rhs : int64 (N, N)
+        Accepted steps and right-hand-side evaluations per trajectory.
+    equilibria : list of dict
+        The targets (u, v, r, psi, stable, pursuer_radius, certificate).
+    basin_label : int
+        The label whose basin ``fraction``/``area`` measure: the common equilibrium
+        (r*, ψ*) for followers, R_E (label 0) for the farthest evader, (r_s2, ψ_s2)
+        for the circle law.
+    seconds : float
+        Wall-clock time of the whole computation (leader table included).
+    """
+
+    case: str
+    params: HerdingParams
+    kappa: float | None
+    psi0: float | None
+    extent: tuple[float, float, float, float]
+    x: np.ndarray
+    y: np.ndarray
+    labels: np.ndarray
+    times: np.ndarray
+    status: np.ndarray
+    n_steps: np.ndarray
+    n_rhs: np.ndarray
+    equilibria: list
+    basin_label: int
+    t_final: float
+    rtol: float
+    atol: float
+    seconds: float
+    info: dict = field(default_factory=dict)
+
+    @property
+    def grid(self) -> int:
+        return int(self.x.size)
+
+    @property
+    def cell_area(self) -> float:
+        xmin, xmax, ymin, ymax = self.extent
+        return (xmax - xmin) * (ymax - ymin) / (self.x.size * self.y.size)
+
+    @property
+    def in_basin(self) -> np.ndarray:
+        return self.labels == self.basin_label
+
+    @property
+    def fraction(self) -> float:
+        """Share of grid cells whose trajectory settled at ``basin_label``."""
+        return float(np.mean(self.in_basin)) if self.basin_label >= 0 else 0.0
+
+    @property
+    def area(self) -> float:
+        """Basin area estimate: number of basin cells × cell area."""
+        return float(np.sum(self.in_basin)) * self.cell_area if self.basin_label >= 0 else 0.0
+
+    @property
+    def convergence_time(self) -> np.ndarray:
+        """Convergence time where settled, NaN elsewhere."""
+        return np.where(self.labels >= 0, self.times, np.nan)
+
+    def counts(self) -> dict[str, int]:
+        out = {
+            "undecided": int(np.sum(self.labels == UNDECIDED)),
+            "escaped": int(np.sum(self.labels == ESCAPED)),
+            "collided": int(np.sum(self.labels == COLLIDED)),
+        }
+        for j in range(len(self.equilibria)):
+            out[f"equilibrium_{j}"] = int(np.sum(self.labels == j))
+        return out
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "case": self.case,
+            "params": self.params.to_dict(),
+            "kappa": self.kappa,
+            "psi0": self.psi0,
+            "grid": self.grid,
+            "extent": list(self.extent),
+            "t_final": self.t_final,
+            "rtol": self.rtol,
+            "atol": self.atol,
+            "basin_label": self.basin_label,
+            "fraction": self.fraction,
+            "area": self.area,
+            "counts": self.counts(),
+            "equilibria": self.equilibria,
+            "seconds": self.seconds,
+            "mean_rhs_per_trajectory": float(np.mean(self.n_rhs)),
+            "mean_steps_per_trajectory": float(np.mean(self.n_steps)),
+            **{k: v for k, v in self.info.items() if isinstance(v, (int, float, str, bool, type(None)))},
+        }
+
+    def save(self, path: str | os.PathLike, *, command: str | None = None) -> Path:
+        """Write ``path`` (.npz: x, y, labels, times, status, n_steps, n_rhs) + JSON sidecar."""
+        arrays = {
+            "x": self.x,
+            "y": self.y,
+            "labels": self.labels,
+            "times": self.times,
+            "status": self.status,
+            "n_steps": self.n_steps,
+            "n_rhs": self.n_rhs,
+        }
+        meta = {"kind": "herdkit.BasinResult", **_jsonable(self.summary())}
+        return save_npz_with_sidecar(path, arrays, meta, command=command)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "BasinResult":
+        arrays, meta = load_npz_with_sidecar(path)
+        if meta.get("kind") != "herdkit.BasinResult":
+            raise ValueError(f"{str(path)!r} does not hold a herdkit basin map.")
+        info = {k: meta[k] for k in ("settle_tol", "leader_settle_time", "workers") if k in meta}
+        return cls(
+            case=meta["case"],
+            params=HerdingParams.from_dict(meta["params"]),
+            kappa=meta["kappa"],
+            psi0=meta["psi0"],
+            extent=tuple(meta["extent"]),
+            x=arrays["x"],
+            y=arrays["y"],
+            labels=arrays["labels"],
+            times=arrays["times"],
+            status=arrays["status"],
+            n_steps=arrays["n_steps"],
+            n_rhs=arrays["n_rhs"],
+            equilibria=meta["equilibria"],
+            basin_label=int(meta["basin_label"]),
+            t_final=float(meta["t_final"]),
+            rtol=float(meta["rtol"]),
+            atol=float(meta["atol"]),
+            seconds=float(meta["seconds"]),
+            info=info,
+        )
+
+    def plot(self, ax=None, **kwargs):
+        """Draw the map (see :func:`plot_basin`); returns the Matplotlib figure."""
+        return plot_basin(self, ax=ax, **kwargs)
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        f = float(obj)
+        return f if math.isfinite(f) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def _circle_targets(params: HerdingParams, rp: float) -> list[tuple[float, float]]:
+    """Equilibria of one evader with the pursuer fixed at radius rp: positive roots
+    r < rp of r³ − rp² r + k/ω = 0 and ψ = arccos(r/rp). Used only when
+    :mod:`herdkit.equilibria` is unavailable; kept private (brentq on the cubic)."""
+    from scipy.optimize import brentq
+
+    c = params.k / params.omega
+    g = lambda r: r**3 - rp * rp * r + c  # noqa: E731
+    r_min = rp / math.sqrt(3.0)  # minimum of g on r > 0
+    out = []
+    if g(r_min) < 0:
+        out.append(brentq(g, 0.0, r_min, xtol=1e-15, rtol=4e-16))
+        out.append(brentq(g, r_min, rp, xtol=1e-15, rtol=4e-16))
+    return [(r * (r / rp), r * math.sqrt(max(0.0, 1 - (r / rp) ** 2))) for r in out]
+
+
+def _targets_circle(params: HerdingParams) -> list:
+    try:
+        from ..equilibria import equilibria
+    except ImportError:  # pragma: no cover - the theory module is part of the package
+        return _circle_targets(params, params.R)
+    return list(equilibria(params))
+
+
+def _targets_follower(params: HerdingParams, kappa: float, table) -> tuple[list, int]:
+    """Follower equilibria with the leader at the equilibrium the table settled at,
+    and the index of the common one (the leader's own radius)."""
+    r_leader = math.hypot(table.equilibrium.u, table.equilibrium.v)
+    try:
+        from ..equilibria import Equilibrium, equilibria, follower_equilibria
+    except ImportError:  # pragma: no cover
+        guesses = _circle_targets(params, table.pursuer_radius_star)
+    else:
+        leaders = equilibria(params, kappa)
+        near = min(leaders, key=lambda e: abs(e.r - r_leader)) if leaders else None
+        if near is not None and abs(near.r - r_leader) <= 1e-6 * max(1.0, r_leader):
+            guesses = follower_equilibria(params, leader=near)
+        else:
+            leader_eq = Equilibrium.from_radius(r_leader, table.pursuer_radius_star)
+            guesses = follower_equilibria(params, leader=leader_eq)
+    return list(guesses), r_leader
+
+
+def basin(
+    params: HerdingParams,
+    case: str = "follower",
+    *,
+    kappa: float | None = None,
+    psi0: float = 0.0,
+    grid: int = 201,
+    extent: tuple[float, float, float, float] | None = None,
+    t_final: float = 100.0,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    settle_tol: float | None = None,
+    collision_distance: float | None = None,
+    workers: int | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> BasinResult:
+    """Brute-force basin map of one of the paper's three cases on an N×N grid.
+
+    Parameters
+    ----------
+    params : HerdingParams
+    case : {"follower", "farthest", "circle"}
+        See the module docstring. ``circle`` needs ``params.k1 == 0``.
+    kappa, psi0 : float
+        Follower case only (κ required): the leader starts at (κ cos ψ0, κ sin ψ0).
+    grid : int
+        N ≥ 2; the map has N×N cells (memory ≈ 80 bytes per cell).
+    extent : (xmin, xmax, ymin, ymax), optional
+        Region in the (u, v) = (x, y) plane at t = 0; default (−R, R, −R, R).
+    t_final : float
+        Longest integration; a trajectory not settled by then is undecided (−1).
+    rtol, atol : float
+        Tolerances of the engine's DOP853 (the leader table uses 1e-12, 1e-14).
+    settle_tol : float, optional
+        Distance to a certified stable equilibrium that counts as settled (default 1e-3·R).
+    collision_distance : float, optional
+        Closer than this to the pursuer counts as collided (default 1e-6·R).
+    workers : int, optional
+        Threads (default: all that Numba may use).
+    progress : callable, optional
+        Called with the number of trajectories finished after each chunk.
+
+    Returns
+    -------
+    BasinResult
+
+    Examples
+    --------
+    >>> import herdkit as hk
+    >>> res = hk.basin(hk.HerdingParams(k=1, omega=1, R=2), "circle", grid=16, t_final=60)
+    >>> res.labels.shape, res.basin_label
+    ((16, 16), 0)
+    """
+    if not isinstance(params, HerdingParams):
+        raise TypeError(f"`params` must be a HerdingParams, got {type(params).__name__}.")
+    if case not in CASES:
+        raise ValueError(f"`case` must be one of {', '.join(CASES)}, got {case!r}.")
+    n = check_grid(grid)
+    if extent is None:
+        extent = (-params.R, params.R, -params.R, params.R)
+    ext = check_extent(extent)
+    t_final = _finite("t_final", t_final)
+    if t_final <= 0:
+        raise ValueError(f"`t_final` must be positive, got {t_final:g}.")
+    for name, val in (("rtol", rtol), ("atol", atol)):
+        if _finite(name, val) <= 0:
+            raise ValueError(f"`{name}` must be positive, got {val:g}.")
+    if workers is not None:
+        from ..engine.batch import _check_workers
+
+        _check_workers(workers)
+    if case == "follower":
+        if kappa is None:
+            raise ValueError("the follower case needs the leader's start: give `kappa` (its radius κ > 0) and `psi0`.")
+        kappa = _finite("kappa", kappa)
+        if kappa <= 0:
+            raise ValueError(f"`kappa` must be positive (the leader's initial radius), got {kappa:g}.")
+        psi0 = _finite("psi0", psi0)
+    else:
+        if kappa is not None:
+            raise ValueError(f"`kappa` only applies to the follower case; in the {case} case "
+                             + ("each point's own radius is κ." if case == "farthest" else "κ plays no role."))
+        kappa, psi0 = None, None
+    if case == "circle" and not params.is_circle_law:
+        raise ValueError(f"the circle case is the circle law: give k1 = 0 (got k1 = {params.k1:g}).")
+    if case != "circle" and params.is_circle_law:
+        raise ValueError(f"the {case} case needs the spiral law (k1 > 0); for k1 = 0 use case 'circle'.")
+
+    from ..engine import labels as L
+    from ..engine.batch import available_workers, leader_table
+
+    x, y = cell_centres(ext, n)
+    X, Y = np.meshgrid(x, y)
+    pts = np.stack([X.ravel(), Y.ravel()], axis=-1)
+    tol = 1e-3 * params.R if settle_tol is None else _finite("settle_tol", settle_tol)
+    common = dict(t_final=t_final, rtol=rtol, atol=atol, settle_tol=tol, collision_distance=collision_distance,
+                  workers=workers, progress=progress)
+    t0 = time.perf_counter()
+    info: dict[str, Any] = {"settle_tol": tol, "workers": workers or available_workers()}
+    if case == "circle":
+        guesses = _targets_circle(params)
+        res = L.label_circle(params, pts, targets=guesses, **common)
+        stable = [j for j, t in enumerate(res.targets) if t.stable]
+        basin_label = stable[0] if stable else -1  # r_s2, the smaller root
+    elif case == "farthest":
+        res = L.label_leaders(params, pts, **common)
+        basin_label = 0
+    else:
+        leader = (kappa * math.cos(psi0), kappa * math.sin(psi0))
+        table = leader_table(params, leader, t_final, kappa=kappa, settle_tol=tol,
+                             collision_distance=collision_distance)
+        info.update(leader_settle_time=table.settle_time if table.settled else None,
+                    leader_status=int(table.status), leader_table_dt=table.dt)
+        if table.settled:
+            guesses, r_leader = _targets_follower(params, kappa, table)
+        else:
+            guesses, r_leader = [], math.nan
+        res = L.label_followers(params, table, pts, targets=guesses, **common)
+        basin_label = -1
+        for j, t in enumerate(res.targets):
+            if t.stable and abs(t.r - r_leader) <= 1e-6 * max(1.0, r_leader):
+                basin_label = j
+    seconds = time.perf_counter() - t0
+    eq_dicts = [t.to_dict() for t in res.targets] if case != "farthest" else [
+        {"name": "R_E", "description": "the certified stable equilibrium of each point's own kappa"}]
+    shape = (n, n)
+    return BasinResult(
+        case=case,
+        params=params,
+        kappa=kappa,
+        psi0=psi0,
+        extent=ext,
+        x=x,
+        y=y,
+        labels=res.labels.reshape(shape),
+        times=res.times.reshape(shape),
+        status=res.status.reshape(shape),
+        n_steps=res.n_steps.reshape(shape),
+        n_rhs=res.n_rhs.reshape(shape),
+        equilibria=eq_dicts,
+        basin_label=basin_label,
+        t_final=t_final,
+        rtol=float(rtol),
+        atol=float(atol),
+        seconds=seconds,
+        info=info,
+    )
+
+
+def plot_basin(result: BasinResult, ax=None, *, title: str | None = None):
+    """Labels as an image (basin, other equilibria, escaped, collided, undecided),
+    the equilibria, the pursuer's start (R, 0) and, for followers, the leader's start."""
+    from matplotlib.colors import ListedColormap
+
+    if ax is None:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(6.0, 5.5), layout="constrained")
+        ax = fig.add_subplot()
+    else:
+        fig = ax.figure
+    lab = result.labels
+    # classes: 0 basin, 1 other equilibrium, 2 escaped, 3 collided, 4 undecided
+    cls = np.full(lab.shape, 4, dtype=np.int8)
+    cls[lab >= 0] = 1
+    cls[lab == result.basin_label] = 0
+    cls[lab == ESCAPED] = 2
+    cls[lab == COLLIDED] = 3
+    names = ["basin", "other equilibrium", "escaped", "collided", "undecided"]
+    colors = ["#9fdf9f", "#f4c26b", "#d9d9d9", "#d62728", "#000000"]
+    ax.imshow(cls, origin="lower", extent=result.extent, cmap=ListedColormap(colors), vmin=-0.5, vmax=4.5,
+              interpolation="nearest", aspect="equal")
+    from matplotlib.patches import Patch
+
+    present = [i for i in range(5) if np.any(cls == i)]
+    handles = [Patch(color=colors[i], label=f"{names[i]} ({np.mean(cls == i):.1%})") for i in present]
+    for e in result.equilibria:
+        if "u" in e:
+            ax.plot([e["u"]], [e["v"]], "o" if e["stable"] else "x", color="tab:blue", ms=6)
+    p = result.params
+    ax.plot([p.R], [0.0], "o", color="m", ms=6, label="pursuer at t=0")
+    if result.case == "follower" and result.kappa is not None:
+        ax.plot([result.kappa * math.cos(result.psi0)], [result.kappa * math.sin(result.psi0)], "*", color="tab:red",
+                ms=10, label="leader at t=0")
+    ax.plot([0.0], [0.0], "+", color="k", ms=8)
+    ax.set_xlabel("u")
+    ax.set_ylabel("v")
+    law = "circle law" if p.is_circle_law else f"k1={p.k1:g}"
+    lead = f", kappa={result.kappa:g}, psi0={result.psi0:g}" if result.case == "follower" else ""
+    ax.set_title(title or f"{result.case} basin: k={p.k:g}, omega={p.omega:g}, R={p.R:g}, {law}{lead}")
+    h2, _ = ax.get_legend_handles_labels()
+    ax.legend(handles=handles + h2, loc="upper left", fontsize="x-small")
+    return fig
