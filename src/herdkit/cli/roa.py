@@ -1,0 +1,148 @@
+"""``herdkit roa``: region-of-attraction estimates (Lyapunov ellipse, exact manifold, grid)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .._io import check_writable
+from ._common import add_law_arguments, emit_json, params_from_args, positive_int, positive_real, real
+
+# The paper's Fig 12 example (circle law).
+FIG12_DEFAULTS = {"k": 1.0, "omega": 1.0, "R": 2.0, "k1": 0.0}
+PLOT_SUFFIXES = (".png", ".svg", ".pdf")
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "roa",
+        help="region of attraction: Lyapunov ellipse, exact boundary, or brute-force grid",
+        description=(
+            "Estimate the region of attraction of the stable equilibrium: 'lyapunov' optimises a verified "
+            "quadratic Lyapunov ellipse (the paper's Problem 4); 'manifold' traces the exact boundary (the "
+            "saddle's stable manifold); 'grid' labels a brute-force grid with the compiled engine. "
+            "Defaults: the paper's Fig 12 example (circle law, k=1, omega=1, R=2)."
+        ),
+    )
+    add_law_arguments(p, defaults=FIG12_DEFAULTS)
+    p.add_argument("--method", choices=("lyapunov", "manifold", "grid"), default="lyapunov", help="estimator (default lyapunov)")
+    p.add_argument("--kappa", type=real, default=None, help="spiral law: the farthest evader's initial radius kappa")
+    p.add_argument("--sweep", type=positive_int, default=None, metavar="N",
+                   help="spiral law, lyapunov: sweep N values of kappa in (0, c], c = ln(2 k1^2 R^2)/(2 k1) (Fig 4)")
+    p.add_argument("--grid", type=positive_int, default=200, metavar="N", help="grid method: N x N cells (default 200)")
+    p.add_argument("--t-final", type=positive_real, default=200.0, help="grid method: longest integration (default 200)")
+    p.add_argument("--compare", action="store_true", help="circle law: also compute the other estimates and their ratios")
+    p.add_argument("--plot", type=Path, metavar="F.png", help="draw the estimate")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(run=run)
+
+
+def _grid_pi_roa_radius(result) -> float:
+    """Least radius of a cell centre outside the basin (the largest all-basin centred disc, to a cell)."""
+    x, y = np.meshgrid(result.x, result.y)
+    r = np.hypot(x, y)
+    outside = ~result.in_basin
+    return float(r[outside].min()) if outside.any() else float("inf")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..roa import lyapunov as lyap
+    from ..roa import manifold
+
+    params = params_from_args(args)
+    spiral = not params.is_circle_law
+    if spiral and args.kappa is None and args.sweep is None:
+        raise ValueError("the spiral law (k1 > 0) needs `--kappa` (the farthest evader's initial radius), or `--sweep N`.")
+    if not spiral and (args.kappa is not None or args.sweep is not None):
+        raise ValueError("`--kappa` and `--sweep` only apply to the spiral law (k1 > 0).")
+    if args.sweep is not None and args.method != "lyapunov":
+        raise ValueError("`--sweep` only applies to --method lyapunov.")
+    if args.compare and spiral:
+        raise ValueError("`--compare` is for the circle law (k1 = 0); for k1 > 0 run each --method separately.")
+    if args.kappa is not None and spiral:
+        c = lyap.kappa_upper_bound(params) if 2 * params.k1**2 * params.R**2 > 1 else math.inf
+        if not args.kappa > 0:
+            raise ValueError(f"`--kappa` must be positive, got {args.kappa:g}.")
+        if args.kappa > c:
+            sys.stderr.write(
+                f"herdkit roa: note: kappa = {args.kappa:g} exceeds c = {c:.6g}, outside the paper's conditions; analysing anyway.\n"
+            )
+    if args.plot is not None:
+        check_writable(args.plot, argument="--plot", suffixes=PLOT_SUFFIXES)
+
+    out: dict = {"method": args.method, "params": params.to_dict(), "kappa": args.kappa}
+    plot_kw: dict = {"params": params}
+    if args.method == "lyapunov" and args.sweep is not None:
+        sweep = lyap.kappa_sweep(params, args.sweep)
+        out.update(sweep.to_dict())
+        out["verified"] = all(e.verified for e in sweep.ellipses)
+        plot_kw["sweep"] = sweep
+    elif args.method == "lyapunov":
+        ell = lyap.leader_ellipse(params, args.kappa)
+        out.update(ell.to_dict())
+        plot_kw["ellipse"] = ell
+        if not spiral:
+            out["pi_roa_radius"] = lyap.pi_roa_radius(ell)
+            plot_kw["pi_roa_radius"] = out["pi_roa_radius"]
+            plot_kw["rotations"] = 24
+    elif args.method == "manifold":
+        exact = manifold.leader_basin_boundary(params, args.kappa) if spiral else manifold.circle_basin_boundary(params)
+        out.update(exact.to_dict())
+        plot_kw["exact"] = exact
+        if not spiral:
+            plot_kw["pi_roa_radius"] = exact.pi_roa_radius
+        else:
+            out.pop("pi_roa_radius", None)
+    else:
+        from ..roa.basin import basin
+
+        case = "circle" if not spiral else "farthest"
+        if spiral:
+            raise ValueError(
+                "`--method grid` for the spiral law is the brute-force S of `herdkit basin --case farthest` "
+                "(kappa = each point's own radius); run that command."
+            )
+        result = basin(params, case, grid=args.grid, t_final=args.t_final)
+        out.update({k: v for k, v in result.summary().items() if k not in ("params",)})
+        out["pi_roa_radius"] = _grid_pi_roa_radius(result)
+        plot_kw["pi_roa_radius"] = out["pi_roa_radius"]
+    if args.compare:
+        from ..roa.compare import compare_circle
+
+        out["comparison"] = compare_circle(params, grid=args.grid, t_final=args.t_final)
+    if args.plot is not None:
+        from ..plotting import save_figure
+        from ..roa.plots import plot_roa
+
+        if args.method == "grid":
+            fig = result.plot()
+        else:
+            fig = plot_roa(**plot_kw)
+        save_figure(fig, args.plot)
+    if args.json:
+        emit_json(out)
+    else:
+        _print_human(out, args)
+    return 0
+
+
+def _print_human(out: dict, args) -> None:
+    w = sys.stdout.write
+    p = out["params"]
+    law = "circle law" if p["k1"] == 0 else f"spiral law (k1 = {p['k1']:g}), kappa = {out.get('kappa')}"
+    w(f"herdkit roa --method {out['method']}: {law}, k = {p['k']:g}, omega = {p['omega']:g}, R = {p['R']:g}\n")
+    for key in ("area", "verified", "worst_margin", "fixed_shape_area", "pi_roa_radius", "closed", "fraction", "all_verified"):
+        if key in out and out[key] is not None:
+            w(f"  {key}: {out[key]}\n")
+    if "A" in out:
+        w(f"  A = {out['A']}\n")
+    if "comparison" in out:
+        c = out["comparison"]
+        w(f"  ellipse / exact area = {c['ellipse_over_exact']:.4g}; ellipse / grid area = {c['ellipse_over_grid']:.4g}\n")
+        w(f"  PI-ROA radius: ellipse {c['ellipse']['pi_roa_radius']:.4g}, exact {c['exact']['pi_roa_radius']:.4g}\n")
+    if args.plot is not None:
+        w(f"  plotted {args.plot}\n")

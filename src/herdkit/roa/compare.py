@@ -1,0 +1,59 @@
+"""Side-by-side region-of-attraction estimates: Lyapunov ellipse, exact boundary, brute force."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+__all__ = ["compare_circle", "compare_leader"]
+
+
+def compare_circle(params, *, grid: int = 200, t_final: float = 200.0, workers: int | None = None, **ellipse_options) -> dict[str, Any]:
+    """Circle law: Ω_s vs the exact basin (stable manifold) vs the brute-force grid.
+
+    Returns a JSON-ready dict with each estimate's area, the ellipse's area as a
+    fraction of the exact and of the brute-force area, and the PI-ROA radius from
+    the ellipse and from the exact boundary.
+    """
+    from .basin import basin
+    from .lyapunov import leader_ellipse, pi_roa_radius
+    from .manifold import circle_basin_boundary
+
+    ell = leader_ellipse(params, **ellipse_options)
+    exact = circle_basin_boundary(params)
+    grid_result = basin(params, "circle", grid=grid, t_final=t_final, workers=workers)
+    x, y = np.meshgrid(grid_result.x, grid_result.y)
+    in_exact = exact.contains(np.stack([x, y], axis=-1))
+    return {
+        "params": params.to_dict(),
+        "ellipse": {"area": ell.area, "verified": ell.verified, "pi_roa_radius": pi_roa_radius(ell)},
+        "exact": {"area": exact.area, "pi_roa_radius": exact.pi_roa_radius, "closed": exact.closed},
+        "grid": {"area": grid_result.area, "grid": grid, "undecided": int(np.sum(grid_result.labels == -1))},
+        "ellipse_over_exact": ell.area / exact.area,
+        "ellipse_over_grid": ell.area / grid_result.area if grid_result.area > 0 else math.nan,
+        "grid_cells_disagreeing_with_exact": int(np.sum(in_exact != grid_result.in_basin)),
+    }
+
+
+def compare_leader(params, kappa: float, **ellipse_options) -> dict[str, Any]:
+    """Spiral law at fixed κ: Ω0(κ) vs the exact basin where the leader's system has a saddle."""
+    from .lyapunov import leader_ellipse
+    from .manifold import leader_basin_boundary
+
+    ell = leader_ellipse(params, kappa, **ellipse_options)
+    out: dict[str, Any] = {
+        "params": params.to_dict(),
+        "kappa": kappa,
+        "ellipse": {"area": ell.area, "verified": ell.verified},
+    }
+    try:
+        exact = leader_basin_boundary(params, kappa)
+    except ValueError as exc:
+        out["exact"] = None
+        out["exact_unavailable"] = str(exc)
+        return out
+    out["exact"] = {"area": exact.area, "closed": exact.closed}
+    out["ellipse_over_exact"] = ell.area / exact.area if exact.closed else math.nan
+    return out
