@@ -213,3 +213,17 @@ def test_cli_roa_json(capsys, tmp_path):
 def test_cli_roa_bad_input(capsys, argv, message):
     code, out, err = run_cli(capsys, "roa", *argv)
     assert code == 2 and message in err and out == "" and "Traceback" not in err
+
+
+def test_cli_roa_compare_and_grid(capsys):
+    code, out, _ = run_cli(capsys, "roa", "--compare", "--grid", "80", "--json")
+    c = json.loads(out)["comparison"]
+    assert code == 0
+    assert 0 < c["ellipse_over_exact"] < 1 and c["ellipse"]["pi_roa_radius"] <= c["exact"]["pi_roa_radius"]
+    assert c["grid"]["area"] == pytest.approx(c["exact"]["area"], rel=0.03)
+    code, out, _ = run_cli(capsys, "roa", "--k1", "1", "--omega", "2", "--method", "grid", "--grid", "40", "--json")
+    obj = json.loads(out)
+    assert code == 0 and obj["case"] == "farthest" and obj["fraction"] > 0.5
+    code, out, _ = run_cli(capsys, "roa", "--k1", "1", "--omega", "2", "--sweep", "3", "--compare", "--grid", "40", "--json")
+    c = json.loads(out)["comparison"]
+    assert 0 <= c["union_over_grid"] < 0.05  # erratum E13: the ellipses certify a sliver of S

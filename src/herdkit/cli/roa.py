@@ -33,9 +33,12 @@ def register(sub) -> None:
     p.add_argument("--kappa", type=real, default=None, help="spiral law: the farthest evader's initial radius kappa")
     p.add_argument("--sweep", type=positive_int, default=None, metavar="N",
                    help="spiral law, lyapunov: sweep N values of kappa in (0, c], c = ln(2 k1^2 R^2)/(2 k1) (Fig 4)")
-    p.add_argument("--grid", type=positive_int, default=200, metavar="N", help="grid method: N x N cells (default 200)")
+    p.add_argument("--grid", type=positive_int, default=200, metavar="N",
+                   help="grid method (and --compare): N x N cells (default 200); spiral law: the brute-force S over [-c, c]^2")
     p.add_argument("--t-final", type=positive_real, default=200.0, help="grid method: longest integration (default 200)")
-    p.add_argument("--compare", action="store_true", help="circle law: also compute the other estimates and their ratios")
+    p.add_argument("--compare", action="store_true",
+                   help="circle law: also compute the exact and grid estimates and the ratios; spiral law with --sweep: "
+                        "the union of ellipses against the brute-force S")
     p.add_argument("--plot", type=Path, metavar="F.png", help="draw the estimate")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(run=run)
@@ -55,14 +58,16 @@ def run(args: argparse.Namespace) -> int:
 
     params = params_from_args(args)
     spiral = not params.is_circle_law
-    if spiral and args.kappa is None and args.sweep is None:
+    if spiral and args.kappa is None and args.sweep is None and args.method != "grid":
         raise ValueError("the spiral law (k1 > 0) needs `--kappa` (the farthest evader's initial radius), or `--sweep N`.")
+    if args.method == "grid" and args.kappa is not None:
+        raise ValueError("`--method grid` takes kappa = each grid point's own radius (the brute-force S); drop `--kappa`.")
     if not spiral and (args.kappa is not None or args.sweep is not None):
         raise ValueError("`--kappa` and `--sweep` only apply to the spiral law (k1 > 0).")
     if args.sweep is not None and args.method != "lyapunov":
         raise ValueError("`--sweep` only applies to --method lyapunov.")
-    if args.compare and spiral:
-        raise ValueError("`--compare` is for the circle law (k1 = 0); for k1 > 0 run each --method separately.")
+    if args.compare and spiral and args.sweep is None:
+        raise ValueError("`--compare` for the spiral law needs `--sweep N` (the union of ellipses against the brute-force S).")
     if args.kappa is not None and spiral:
         c = lyap.kappa_upper_bound(params) if 2 * params.k1**2 * params.R**2 > 1 else math.inf
         if not args.kappa > 0:
@@ -101,19 +106,22 @@ def run(args: argparse.Namespace) -> int:
         from ..roa.basin import basin
 
         case = "circle" if not spiral else "farthest"
+        extent = None
         if spiral:
-            raise ValueError(
-                "`--method grid` for the spiral law is the brute-force S of `herdkit basin --case farthest` "
-                "(kappa = each point's own radius); run that command."
-            )
-        result = basin(params, case, grid=args.grid, t_final=args.t_final)
+            # the brute-force S of paper Fig 4: each grid point is the farthest evader, kappa = its radius
+            half = lyap.kappa_upper_bound(params) if 2 * params.k1**2 * params.R**2 > 1 else params.R
+            extent = (-half, half, -half, half)
+        result = basin(params, case, grid=args.grid, t_final=args.t_final, extent=extent)
         out.update({k: v for k, v in result.summary().items() if k not in ("params",)})
-        out["pi_roa_radius"] = _grid_pi_roa_radius(result)
-        plot_kw["pi_roa_radius"] = out["pi_roa_radius"]
+        if not spiral:
+            out["pi_roa_radius"] = _grid_pi_roa_radius(result)
     if args.compare:
-        from ..roa.compare import compare_circle
+        from ..roa.compare import compare_circle, compare_sweep
 
-        out["comparison"] = compare_circle(params, grid=args.grid, t_final=args.t_final)
+        if spiral:
+            out["comparison"] = compare_sweep(params, sweep, grid=args.grid, t_final=args.t_final)
+        else:
+            out["comparison"] = compare_circle(params, grid=args.grid, t_final=args.t_final)
     if args.plot is not None:
         from ..plotting import save_figure
         from ..roa.plots import plot_roa
@@ -140,7 +148,10 @@ def _print_human(out: dict, args) -> None:
             w(f"  {key}: {out[key]}\n")
     if "A" in out:
         w(f"  A = {out['A']}\n")
-    if "comparison" in out:
+    if "comparison" in out and "ellipse_over_exact" not in out["comparison"]:
+        c = out["comparison"]
+        w(f"  union of ellipses / brute-force S area = {c['union_over_grid']:.4g} ({c['union_area']:.4g} / {c['grid']['area']:.4g})\n")
+    elif "comparison" in out:
         c = out["comparison"]
         w(f"  ellipse / exact area = {c['ellipse_over_exact']:.4g}; ellipse / grid area = {c['ellipse_over_grid']:.4g}\n")
         w(f"  PI-ROA radius: ellipse {c['ellipse']['pi_roa_radius']:.4g}, exact {c['exact']['pi_roa_radius']:.4g}\n")

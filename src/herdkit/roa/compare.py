@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["compare_circle", "compare_leader"]
+__all__ = ["compare_circle", "compare_leader", "compare_sweep"]
 
 
 def compare_circle(params, *, grid: int = 200, t_final: float = 200.0, workers: int | None = None, **ellipse_options) -> dict[str, Any]:
@@ -57,3 +57,26 @@ def compare_leader(params, kappa: float, **ellipse_options) -> dict[str, Any]:
     out["exact"] = {"area": exact.area, "closed": exact.closed}
     out["ellipse_over_exact"] = ell.area / exact.area if exact.closed else math.nan
     return out
+
+
+def compare_sweep(params, sweep, *, grid: int = 200, t_final: float = 100.0, workers: int | None = None) -> dict[str, Any]:
+    """Spiral law: the κ-sweep's union Ŝ of certified starts vs the brute-force S (paper Fig 4).
+
+    S is computed over [−c, c]² with each grid point the farthest evader (κ = its own
+    radius) and restricted to the disc r ≤ c, the range the sweep covers.
+    """
+    from .basin import basin
+    from .lyapunov import kappa_upper_bound
+
+    c = kappa_upper_bound(params)
+    result = basin(params, "farthest", grid=grid, extent=(-c, c, -c, c), t_final=t_final, workers=workers)
+    x, y = np.meshgrid(result.x, result.y)
+    disc = np.hypot(x, y) <= c
+    s_area = float(np.sum(result.in_basin & disc) * result.cell_area)
+    return {
+        "params": params.to_dict(),
+        "c": c,
+        "union_area": sweep.area,
+        "grid": {"area": s_area, "grid": grid, "undecided": int(np.sum(result.labels[disc] == -1)), "disc_area": math.pi * c * c},
+        "union_over_grid": sweep.area / s_area if s_area > 0 else math.nan,
+    }

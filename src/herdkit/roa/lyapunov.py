@@ -302,6 +302,7 @@ def optimise_ellipse(
         initial_A=A0,
         shrink_factor=shrink,
         message=f"Nelder-Mead over the shape ({res.nit} iterations): {res.message}{note}",
+        extra={"optimizer_converged": bool(res.success)},
     )
 
 
@@ -357,7 +358,7 @@ def leader_ellipse(params, kappa: float | None = None, *, equilibrium_index: int
     f = leader_field(params, kappa)
     J = numeric_jacobian(lambda x: f(x[None, :])[0], eq.uv)
     ell = optimise_ellipse(f, eq.uv, J, **options)
-    extra = {"equilibrium": {"r": eq.r, "psi": eq.psi, "u": eq.u, "v": eq.v, "pursuer_radius": eq.pursuer_radius}}
+    extra = {**ell.extra, "equilibrium": {"r": eq.r, "psi": eq.psi, "u": eq.u, "v": eq.v, "pursuer_radius": eq.pursuer_radius}}
     if kappa is not None and not params.is_circle_law:
         extra["kappa"] = float(kappa)
     return LyapunovEllipse(**{**ell.__dict__, "extra": extra})
