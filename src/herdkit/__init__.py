@@ -26,6 +26,7 @@ from .equilibria import (
 from .stability import Stability, TheoryReport, flock_jacobian, stability, theory_report
 from .design import Design, design_circle_rate, design_omega, omega_limit_table, simulated_pursuer_speed
 from .roa.basin import BasinResult, basin
+from .roa import circle_basin_boundary, kappa_sweep, leader_basin_boundary, leader_ellipse, pi_roa_radius
 
 __all__ = [
     "__version__",
@@ -58,6 +59,11 @@ __all__ = [
     "simulated_pursuer_speed",
     "basin",
     "BasinResult",
+    "leader_ellipse",
+    "kappa_sweep",
+    "pi_roa_radius",
+    "circle_basin_boundary",
+    "leader_basin_boundary",
     "dynamics",
     "frames",
 ]

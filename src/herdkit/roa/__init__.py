@@ -1,5 +1,43 @@
-"""Regions of attraction: brute-force basin maps (:mod:`.basin`) and Lyapunov estimates (:mod:`.lyapunov`)."""
+"""Regions of attraction.
+
+* :mod:`.basin` — brute-force basin maps on the compiled engine (paper Figs 3–4);
+* :mod:`.lyapunov` — the paper's optimised quadratic Lyapunov ellipses (Problem 4),
+  verified; the κ-sweep (Fig 4), rotations and the PI-ROA radius (Fig 12);
+* :mod:`.manifold` — exact basin boundaries from a saddle's stable manifold;
+* :mod:`.compare` — the estimates side by side.
+"""
 
 from .basin import BasinResult, basin, plot_basin
+from .compare import compare_circle, compare_leader, compare_sweep
+from .lyapunov import (
+    KappaSweep,
+    LyapunovEllipse,
+    kappa_sweep,
+    kappa_upper_bound,
+    leader_ellipse,
+    optimise_ellipse,
+    pi_roa_radius,
+    rotated,
+)
+from .manifold import ExactBasin, circle_basin_boundary, leader_basin_boundary, stable_manifold
 
-__all__ = ["basin", "BasinResult", "plot_basin"]
+__all__ = [
+    "basin",
+    "BasinResult",
+    "plot_basin",
+    "LyapunovEllipse",
+    "optimise_ellipse",
+    "leader_ellipse",
+    "pi_roa_radius",
+    "rotated",
+    "KappaSweep",
+    "kappa_sweep",
+    "kappa_upper_bound",
+    "ExactBasin",
+    "stable_manifold",
+    "circle_basin_boundary",
+    "leader_basin_boundary",
+    "compare_circle",
+    "compare_leader",
+    "compare_sweep",
+]
