@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import brentq
 
+from ._validate import positive as _positive
 from .equilibria import Equilibrium, _check_kappa, equilibria
 from .params import HerdingParams, as_flock, kappa_of
 from .stability import Stability, stability
@@ -46,15 +47,6 @@ __all__ = [
     "OmegaLimitTable",
     "omega_limit_table",
 ]
-
-
-def _positive(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"`{name}` must be a real number, got {type(value).__name__}.")
-    value = float(value)
-    if not math.isfinite(value) or value <= 0.0:
-        raise ValueError(f"`{name}` must be positive and finite, got {value}.")
-    return value
 
 
 @dataclass(frozen=True)

@@ -11,23 +11,15 @@ radius of the farthest evader, and is computed from the flock by :func:`kappa_of
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._validate import real
+
 __all__ = ["HerdingParams", "as_flock", "kappa_of", "leader_of"]
-
-
-def _check_real(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"`{name}` must be a real number, got {type(value).__name__}.")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"`{name}` must be finite, got {value}.")
-    return value
 
 
 @dataclass(frozen=True)
@@ -54,7 +46,7 @@ class HerdingParams:
 
     def __post_init__(self) -> None:
         for name in ("k", "omega", "R", "k1"):
-            value = _check_real(name, getattr(self, name))
+            value = real(name, getattr(self, name))
             object.__setattr__(self, name, value)
         for name in ("k", "omega", "R"):
             if getattr(self, name) <= 0.0:

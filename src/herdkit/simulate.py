@@ -7,13 +7,13 @@ explicit high-order method (DOP853), exact event location for collisions and esc
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 
 from . import frames
+from ._validate import positive as _positive
 from .dynamics import pursuer_radius, pursuer_xy, radial_velocity, rhs_uv, rhs_xy
 from .params import HerdingParams, as_flock, kappa_of, leader_of
 from .trajectory import Event, Status, Trajectory
@@ -24,15 +24,6 @@ DEFAULT_SAMPLES = 1001
 """Number of uniform output samples on [0, t_final] when ``t_eval`` is not given."""
 
 _METHODS = ("DOP853", "RK45", "RK23", "Radau", "BDF", "LSODA")
-
-
-def _positive(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"`{name}` must be a real number, got {type(value).__name__}.")
-    value = float(value)
-    if not math.isfinite(value) or value <= 0:
-        raise ValueError(f"`{name}` must be positive and finite, got {value}.")
-    return value
 
 
 def escape_bound(params: HerdingParams, evaders: ArrayLike, escape_radius: float | None = None) -> tuple[float, str]:

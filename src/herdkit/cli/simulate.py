@@ -12,7 +12,7 @@ import numpy as np
 
 from .._io import check_writable
 from ..simulate import simulate
-from ._common import add_law_arguments, emit_json, params_from_args, point, positive_int, positive_real, real
+from ._common import add_law_arguments, emit_json, params_from_args, point, positive_int, positive_real
 
 # The paper's Figs 8-9: two evaders under the spiral law.
 PAPER_DEFAULTS = {"k": 1.0, "omega": 2.0, "R": 2.0, "k1": 1.0}
