@@ -16,7 +16,7 @@ from ._common import HerdkitParser
 
 __all__ = ["main", "COMMANDS"]
 
-COMMANDS = ("simulate", "equilibrium", "design", "basin", "roa")
+COMMANDS = ("simulate", "equilibrium", "design", "basin", "roa", "reproduce")
 """Command modules, in the order ``herdkit --help`` lists them."""
 
 

@@ -1,0 +1,173 @@
+"""``herdkit reproduce``: every figure (PNG + SVG), ``numbers.json`` and the report, written atomically.
+
+Everything is written into a temporary folder beside the output folder, which is
+renamed into place only when all of it succeeded: an interrupted or failed run leaves
+nothing half-written.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterable
+
+from . import FIGURES
+from ._common import quality_of
+
+__all__ = ["reproduce", "ReproduceResult", "check_output_dir", "parse_only"]
+
+
+@dataclass(frozen=True)
+class ReproduceResult:
+    """What :func:`reproduce` wrote: the folder, the figure files, the missing figures and timings."""
+
+    out: Path
+    figures: dict
+    missing: dict
+    numbers: dict
+    seconds: float
+
+
+def parse_only(only: str | Iterable[str] | None) -> list[str]:
+    """Figure names from ``"fig5,fig8"`` or a list; every name must be one of :data:`FIGURES`."""
+    if only is None:
+        return list(FIGURES)
+    names = [n.strip() for n in (only.split(",") if isinstance(only, str) else only)]
+    names = [n for n in names if n]
+    if not names:
+        raise ValueError(f"`--only` names no figure; give some of {', '.join(FIGURES)}.")
+    unknown = [n for n in names if n not in FIGURES]
+    if unknown:
+        raise ValueError(f"unknown figure name {unknown[0]!r} in `--only`; the figures are {', '.join(FIGURES)}.")
+    return [n for n in FIGURES if n in names]
+
+
+def check_output_dir(out: str | os.PathLike, *, force: bool) -> Path:
+    """Refuse an output that is a file, a non-empty folder (unless ``force``) or in a missing/unwritable folder."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"`--out` {str(out)!r} is a file; give a folder.")
+    if out.is_dir() and any(out.iterdir()) and not force:
+        raise ValueError(f"`--out` folder {str(out)!r} already holds files; choose an empty or new folder, or add --force to replace it.")
+    parent = out.resolve().parent
+    if not parent.is_dir():
+        raise ValueError(f"`--out`: folder {str(parent)!r} does not exist; create it first or choose another path.")
+    try:
+        probe = tempfile.mkdtemp(dir=parent, prefix=f".{out.name}.check-")
+        os.rmdir(probe)
+    except OSError as exc:
+        raise ValueError(f"`--out`: cannot write in folder {str(parent)!r} ({exc.strerror}); choose a writable path.") from None
+    return out
+
+
+def _stderr(msg: str) -> None:
+    print(f"herdkit reproduce: {msg}", file=sys.stderr, flush=True)
+
+
+def reproduce(
+    out: str | os.PathLike,
+    *,
+    only: str | Iterable[str] | None = None,
+    force: bool = False,
+    quality: str = "default",
+    progress: Callable[[str], None] | None = _stderr,
+    command: str = "herdkit reproduce",
+) -> ReproduceResult:
+    """Write the paper's figures, ``numbers.json``, ``report.md`` and ``report.html`` into ``out``.
+
+    Parameters
+    ----------
+    out : path
+        Output folder; must be new or empty unless ``force`` (then it is replaced).
+    only : str or list of str, optional
+        Figure names (see :data:`herdkit.paper.FIGURES`); default all.
+    force : bool
+        Replace an existing non-empty ``out``.
+    quality : {"quick", "default", "full"}
+        Sampling density and basin grid size (quick: for tests; full: 401² basin grids).
+    progress : callable, optional
+        Called with one line per step (default: stderr).
+
+    Returns
+    -------
+    ReproduceResult
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from .._version import __version__
+    from .numbers import numbers_document
+    from .report import errata_text, write_report_html, write_report_md
+
+    names = parse_only(only)
+    q = quality_of(quality)
+    out = check_output_dir(out, force=force)
+    say = progress or (lambda msg: None)
+    t_start = time.perf_counter()
+    parent = out.resolve().parent
+    tmp = Path(tempfile.mkdtemp(dir=parent, prefix=f".{out.name}.tmp-"))
+    umask = os.umask(0)
+    os.umask(umask)
+    try:
+        os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; the result is an ordinary folder
+        (tmp / "figures").mkdir()
+        figs: dict = {}
+        missing: dict = {}
+        entries = []
+        total = len(names) + 1
+        for k, name in enumerate(names, start=1):
+            spec = FIGURES[name]
+            if spec.make is None:
+                missing[name] = spec.missing
+                say(f"[{k}/{total}] {name}: not yet reproduced ({spec.missing.split(';')[0]})")
+                entries.append({"name": name, "title": spec.title, "label": spec.label, "caption": spec.caption,
+                                "files": None, "values": {}, "notes": list(spec.notes), "missing": spec.missing,
+                                "seconds": 0.0})
+                continue
+            t0 = time.perf_counter()
+            fig, values = spec.make(quality=q)
+            files = {}
+            for fmt in ("png", "svg"):
+                rel = f"figures/{name}.{fmt}"
+                fig.savefig(tmp / rel, format=fmt, dpi=110)
+                files[fmt] = rel
+            dt = time.perf_counter() - t0
+            figs[name] = files
+            say(f"[{k}/{total}] {name}: {files['png']}, {files['svg']} ({dt:.1f} s)")
+            entries.append({"name": name, "title": spec.title, "label": spec.label, "caption": spec.caption,
+                            "files": files, "values": values, "notes": list(spec.notes), "missing": "", "seconds": dt})
+        t0 = time.perf_counter()
+        doc = numbers_document()
+        if only is not None:
+            doc["numbers"] = [n for n in doc["numbers"] if set(n["figures"]) & set(names)] or doc["numbers"]
+            doc["counts"] = {v: sum(n["verdict"] == v for n in doc["numbers"]) for v in ("reproduced", "differs")}
+        doc["figures"] = {e["name"]: ({"png": e["files"]["png"], "svg": e["files"]["svg"]} if e["files"] else
+                                      {"not_yet_reproduced": e["missing"]}) for e in entries}
+        doc["quality"] = q.name
+        (tmp / "numbers.json").write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+        say(f"[{total}/{total}] numbers.json: {doc['counts']['reproduced']} reproduced, {doc['counts']['differs']} differ "
+            f"({time.perf_counter() - t0:.1f} s)")
+        seconds = time.perf_counter() - t_start
+        ctx = {"command": command, "version": __version__, "quality": q.name, "seconds": seconds, "numbers": doc,
+               "figures": entries, "errata": errata_text()}
+        write_report_md(tmp / "report.md", ctx)
+        write_report_html(tmp / "report.html", ctx, tmp)
+        # Into place: an existing (empty or forced) folder is moved aside first.
+        if out.exists():
+            old = Path(tempfile.mkdtemp(dir=parent, prefix=f".{out.name}.old-"))
+            os.rename(out, old / "x")
+            os.rename(tmp, out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.rename(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    say(f"wrote {out}/ (report.html, report.md, numbers.json, figures/) in {seconds:.0f} s")
+    return ReproduceResult(out=out, figures=figs, missing=missing, numbers=doc, seconds=seconds)

@@ -1,0 +1,95 @@
+"""``herdkit reproduce``: outputs, bad input (one sentence, exit 2, nothing written)."""
+
+import json
+import os
+
+import pytest
+
+from herdkit.cli import main
+
+QUICK = ["--quick", "--only", "cubic,fig5,fig4"]
+
+
+def run(capsys, *argv):
+    code = main(["reproduce", *argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def leftovers(folder):
+    return [p.name for p in folder.iterdir() if p.name.startswith(".")]
+
+
+@pytest.fixture(scope="module")
+def produced(tmp_path_factory):
+    out = tmp_path_factory.mktemp("repro") / "paper"
+    assert main(["reproduce", "--out", str(out), *QUICK]) == 0
+    return out
+
+
+def test_reproduce_writes_figures_numbers_and_reports(produced):
+    files = sorted(p.name for p in (produced / "figures").iterdir())
+    assert files == ["cubic.png", "cubic.svg", "fig5.png", "fig5.svg"]
+    doc = json.loads((produced / "numbers.json").read_text())
+    assert doc["quality"] == "quick"
+    assert {n["verdict"] for n in doc["numbers"]} <= {"reproduced", "differs"}
+    assert doc["figures"]["fig5"] == {"png": "figures/fig5.png", "svg": "figures/fig5.svg"}
+    assert "not_yet_reproduced" in doc["figures"]["fig4"] or "png" in doc["figures"]["fig4"]
+    md = (produced / "report.md").read_text()
+    assert "![fig5](figures/fig5.png)" in md and "## Errata" in md and "E1." in md
+    html = (produced / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == 2 and "imagesLoaded" in html
+    assert 'src="figures/' not in html  # self-contained: no links to image files
+    assert leftovers(produced.parent) == []
+    assert oct(produced.stat().st_mode & 0o777) != oct(0o700)
+
+
+def test_progress_goes_to_stderr(tmp_path, capsys):
+    code, out, err = run(capsys, "--out", str(tmp_path / "r"), "--quick", "--only", "cubic")
+    assert code == 0 and out == ""
+    assert "[1/2] cubic" in err and "numbers.json" in err
+
+
+def test_non_empty_folder_is_refused_without_force(produced, tmp_path, capsys):
+    folder = tmp_path / "busy"
+    folder.mkdir()
+    (folder / "keep.txt").write_text("mine")
+    code, out, err = run(capsys, "--out", str(folder), "--quick", "--only", "cubic")
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and "--force" in err and "Traceback" not in err
+    assert [p.name for p in folder.iterdir()] == ["keep.txt"] and leftovers(tmp_path) == []
+    code, _, _ = run(capsys, "--out", str(folder), "--quick", "--only", "cubic", "--force")
+    assert code == 0 and not (folder / "keep.txt").exists() and (folder / "report.html").exists()
+    assert leftovers(tmp_path) == []
+
+
+def test_unknown_figure_name_is_refused(tmp_path, capsys):
+    code, out, err = run(capsys, "--out", str(tmp_path / "r"), "--only", "fig5,fig99")
+    assert code == 2 and "fig99" in err and "fig5" in err and err.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_unwritable_or_missing_folder_is_refused(tmp_path, capsys):
+    code, _, err = run(capsys, "--out", "/sys/herdkit-reproduce-test", "--quick", "--only", "cubic")
+    assert code == 2 and "cannot write" in err and err.count("\n") == 1
+    code, _, err = run(capsys, "--out", str(tmp_path / "no" / "such" / "dir"), "--quick")
+    assert code == 2 and "does not exist" in err
+    f = tmp_path / "file"
+    f.write_text("x")
+    code, _, err = run(capsys, "--out", str(f), "--quick")
+    assert code == 2 and "is a file" in err
+
+
+def test_failure_midway_leaves_nothing(tmp_path, monkeypatch):
+    from herdkit.paper import FIGURES
+    from herdkit.paper import reproduce as rep
+
+    spec = FIGURES["cubic"]
+
+    def boom(**kw):
+        raise RuntimeError("simulated failure")
+
+    monkeypatch.setitem(FIGURES, "cubic", type(spec)(**{**spec.__dict__, "make": boom}))
+    with pytest.raises(RuntimeError):
+        rep.reproduce(tmp_path / "r", only="cubic", quality="quick", progress=None)
+    assert list(tmp_path.iterdir()) == []
