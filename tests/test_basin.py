@@ -151,3 +151,11 @@ def test_cli_bad_input(argv, match, capsys, tmp_path):
 def test_cli_bad_out_suffix(capsys, tmp_path):
     code = main(["basin", "--kappa", "1", "--grid", "4", "--out", str(tmp_path / "x.txt")])
     assert code == 2 and ".npz" in capsys.readouterr().err
+
+
+def test_follower_of_an_unsettled_leader_is_never_guessed():
+    """With t_final too short for the leader to settle, no follower can be labelled settled."""
+    res = hk.basin(SPIRAL, "follower", kappa=1.0, grid=6, extent=(-2, 2, -2, 2), t_final=5.0)
+    assert res.info["leader_settle_time"] is None
+    assert set(np.unique(res.labels).tolist()) <= {-1, -2}
+    assert np.any(res.labels == -1) and res.fraction == 0.0

@@ -125,6 +125,11 @@ def test_leader_table_interpolation_error(w1_table):
     bound = tab.dt**4 / 384 * np.max(np.abs(d4))
     assert err < 1e-11
     assert err <= 2 * bound + 1e-13
+    # what the followers use: the pursuer radius, interpolated the same way
+    rp_ref = pursuer_radius_kernel(r_ref, SPIRAL.R, SPIRAL.k1, 1.0)
+    err_rp = np.max(np.abs(tab.rp_at(mid) - rp_ref))
+    d4p = np.diff(tab.rp[: mid.size + 5], 4) / tab.dt**4
+    assert err_rp < 1e-11 and err_rp <= 2 * tab.dt**4 / 384 * np.max(np.abs(d4p)) + 1e-13
     assert tab.settled and abs(tab.equilibrium.r - 0.4457929926) < 1e-8
     assert abs(tab.pursuer_radius_star - 1.149055) < 1e-5
 
@@ -141,7 +146,7 @@ def test_paper_equilibrium_from_engine():
 def test_convergence_order_linear_problem(which):
     """Fixed steps on u' = a u + b v, v' = c u + d v: log-log slope ≈ 8 (DOP853)."""
     a, b, c, d = -0.3, 2.0, -2.0, -0.3
-    m = (K.MODE_LINEAR, 0.0, a, b, c, d, 1.0, np.zeros(2), np.zeros(2))
+    m = (K.MODE_LINEAR, 0.0, a, b, c, d, 1.0, np.zeros((1, 4)), np.zeros(2))
     T = 4.0
     exact = expm(np.array([[a, b], [c, d]]) * T) @ np.array([1.0, 0.5])
     hs, errs = [], []
@@ -363,3 +368,22 @@ def test_big_follower_grid_agrees_with_scipy_sample(w1_table):
     idx = rng.choice(pts.shape[0], 150, replace=False)
     agree = [res.labels[i] == reference_follower_label(pts[i], 200.0, res.targets) for i in idx]
     assert np.mean(agree) >= 0.99
+
+
+def test_interleaved_lanes_are_bit_identical_to_one_at_a_time(w1_table):
+    """The flock path advances several trajectories per thread in lock step; every one
+    must come out exactly as when integrated alone."""
+    rng = np.random.default_rng(11)
+    n = 203  # not a multiple of the block or lane counts
+    pts = rng.uniform(-1.5, 1.5, size=(n, 2))
+    t_out = np.linspace(0, 30, 7)
+    model = table_model(SPIRAL, w1_table)
+
+    def run(fn):
+        res = [np.empty((7, n, 2)), np.empty(n, np.int8), np.empty(n), np.empty(n), np.empty(n, np.int64),
+               np.empty(n, np.int64)]
+        fn(pts[:, 0].copy(), pts[:, 1].copy(), 1.0, t_out, math.inf, 1e-8, 1e-10, 10**6, model, 2e-6, 3.0, *res)
+        return res
+
+    for a, b in zip(run(K.batch_outputs), run(K.batch_outputs_lanes)):
+        np.testing.assert_array_equal(a, b)

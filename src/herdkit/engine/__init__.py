@@ -12,7 +12,8 @@ trajectories, in the rotating (u, v) frame where the system is time-invariant.
   bounded (outputs for a subsample of evaders, or streamed to a .npy file).
 
 Compiled code is cached on disk (``cache=True``): the first call in a fresh
-environment spends ~20 s compiling, later processes load it in about a second.
+environment spends about a minute compiling (every mode of the kernels), later
+processes load it from ``__pycache__`` in about a second.
 """
 
 from __future__ import annotations

@@ -14,11 +14,12 @@ How the pursuer radius r_p is obtained (``mode``):
     r_p = R e^{k1 (r − κ)} with r the evader's own radius: the evader *is* the
     leader (κ is per trajectory, e.g. its own initial radius).
 ``MODE_TABLE``
-    r_p = R e^{k1 (r0(t) − κ)} with the leader radius r0(t) read from a table on a
-    uniform time grid by cubic Hermite interpolation on (r0, ṙ0): a follower.
+    a follower: r_p(t) = R e^{k1 (r0(t) − κ)} of the leader's radius r0(t), read from
+    a table on a uniform time grid (the leader integrated once; values from the
+    pursuer-radius kernel) by cubic Hermite interpolation on (r_p, ṙ_p = k1 r_p ṙ0).
 
-The model tuple ``m`` is ``(mode, rp_fixed, R, k1, k, omega, table_dt, table_r,
-table_dr)``.
+The model tuple ``m`` is ``(mode, rp_fixed or 1/table_dt, R, k1, k, omega, table_dt,
+table_coefficients (n−1, 4), unused)``.
 """
 
 from __future__ import annotations
@@ -83,6 +84,26 @@ def hermite(t, dt, values, slopes):
     return h00 * values[i] + h10 * dt * slopes[i] + h01 * values[i + 1] + h11 * dt * slopes[i + 1]
 
 
+@_ijit
+def hermite_poly(t, inv_dt, coef):
+    """The same interpolant from per-interval coefficients (see ``hermite_coefficients``):
+    c0 + s (c1 + s (c2 + s c3)) with s = t/dt − i; one row load and three FMAs."""
+    n = coef.shape[0]
+    x = t * inv_dt
+    i = int(x) if x > 0.0 else 0
+    if i > n - 1:
+        i = n - 1
+    s = x - i
+    return coef[i, 0] + s * (coef[i, 1] + s * (coef[i, 2] + s * coef[i, 3]))
+
+
+def hermite_coefficients(dt, values, slopes):
+    """Rows (c0, c1, c2, c3) of the cubic Hermite interpolant on each interval [t_i, t_i+1]."""
+    v0, v1 = values[:-1], values[1:]
+    d0, d1 = dt * slopes[:-1], dt * slopes[1:]
+    return np.ascontiguousarray(np.stack([v0, d0, 3.0 * (v1 - v0) - 2.0 * d0 - d1, 2.0 * (v0 - v1) + d0 + d1], -1))
+
+
 @_jit
 def table_index(t, dt, n):
     """Index i of the grid point at or before t (clamped)."""
@@ -101,8 +122,7 @@ def pursuer_radius_at(t, u, v, kappa, m):
         return m[1]
     if mode == MODE_OWN:
         return _pursuer_radius(math.sqrt(u * u + v * v), m[2], m[3], kappa)
-    r0 = hermite(t, m[6], m[7], m[8])
-    return _pursuer_radius(r0, m[2], m[3], kappa)
+    return hermite_poly(t, m[1], m[7])
 
 
 @_ijit
@@ -207,7 +227,8 @@ def advance(t, u, v, fu, fv, h_abs, t_bound, rtol, atol, Ku, Kv, kappa, m):
     Returns (ok, t_new, u, v, fu, fv, h_abs_next, n_rhs, n_rejected); ok is False if
     the step size fell below 10 ulp(t).
     """
-    min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+    # 10 ulp(t) as in SciPy (ulp(t) <= eps·|t|; the smallest subnormal at t = 0)
+    min_step = 10.0 * max(abs(t) * 2.220446049250313e-16, 5e-324)
     if h_abs < min_step:
         h_abs = min_step
     rejected = False
@@ -595,3 +616,240 @@ def fixed_step_solve(u0, v0, h, n_steps, kappa, m):
         u, v, fu, fv = dop853_step(t, u, v, fu, fv, h, Ku, Kv, kappa, m)
         t += h
     return u, v
+
+
+# --------------------------------------------------------------------------- interleaved lanes
+
+LANES = 4
+"""Trajectories one thread advances together in :func:`batch_outputs_lanes`."""
+BLOCK = 64
+"""Trajectories per parallel work item of :func:`batch_outputs_lanes`."""
+
+
+@_jit
+def _lane_start(l, i, u0, v0, kappa, t_out, t_valid, rtol, atol, m, t, u, v, fu, fv, h_abs, kk, idx, nst, nrh,
+                esc, rej, fresh):
+    t[l] = 0.0
+    u[l] = u0[i]
+    v[l] = v0[i]
+    a, b = rhs(0.0, u[l], v[l], kappa, m)
+    fu[l] = a
+    fv[l] = b
+    n_out = t_out.shape[0]
+    t_last = min(t_out[n_out - 1], t_valid)
+    h_abs[l] = initial_step(0.0, u[l], v[l], a, b, t_last, rtol, atol, kappa, m) if t_last > 0.0 else 1.0
+    nrh[l] = 2
+    nst[l] = 0
+    kk[l] = 0
+    idx[l] = i
+    esc[l] = math.inf
+    rej[l] = False
+    fresh[l] = True
+
+
+@_jit
+def _lane_finish(l, status, t_ev, out, a, t, u, v, kk, idx, nst, nrh, esc, out_status, out_tev, out_tesc,
+                 out_steps, out_rhs):
+    i = idx[l]
+    col = i - a
+    for k in range(kk[l], out.shape[0]):
+        out[k, col, 0] = u[l]
+        out[k, col, 1] = v[l]
+    out_status[col] = status
+    out_tev[col] = t_ev
+    out_tesc[col] = esc[l]
+    out_steps[col] = nst[l]
+    out_rhs[col] = nrh[l]
+    idx[l] = -1
+
+
+@_jit
+def outputs_block(a, b, u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m, collide_d, escape_radius, out,
+                  out_status, out_tev, out_tesc, out_steps, out_rhs):
+    """:func:`solve_outputs` for trajectories a..b−1, LANES at a time in lock step.
+
+    Each lane is its own trajectory with its own time, step size, accepts and
+    rejects — the arithmetic of every lane is exactly that of :func:`solve_outputs`
+    (same results bit for bit) — but the stages of the lanes are computed in one
+    loop, so that the processor overlaps their long dependency chains (sqrt and
+    division in every stage). Output columns are relative to a.
+    """
+    L = LANES
+    Ku = np.empty((N_STAGES + 1, L))
+    Kv = np.empty((N_STAGES + 1, L))
+    t = np.zeros(L)
+    u = np.zeros(L)
+    v = np.zeros(L)
+    fu = np.zeros(L)
+    fv = np.zeros(L)
+    h_abs = np.ones(L)
+    hh = np.zeros(L)
+    t_new = np.zeros(L)
+    min_step = np.zeros(L)
+    bound = np.zeros(L)
+    un = np.zeros(L)
+    vn = np.zeros(L)
+    kk = np.zeros(L, dtype=np.int64)
+    idx = np.full(L, -1, dtype=np.int64)
+    nst = np.zeros(L, dtype=np.int64)
+    nrh = np.zeros(L, dtype=np.int64)
+    esc = np.zeros(L)
+    rej = np.zeros(L, dtype=np.bool_)
+    fresh = np.zeros(L, dtype=np.bool_)
+    n_out = t_out.shape[0]
+    nxt = a
+    for l in range(L):
+        if nxt < b:
+            _lane_start(l, nxt, u0, v0, kappa, t_out, t_valid, rtol, atol, m, t, u, v, fu, fv, h_abs, kk, idx,
+                        nst, nrh, esc, rej, fresh)
+            nxt += 1
+    while True:
+        # phase 1: per lane, events after an accepted step (or at the start), then the step to try
+        n_active = 0
+        for l in range(L):
+            while idx[l] >= 0:
+                if fresh[l]:
+                    col = idx[l] - a
+                    while kk[l] < n_out and t_out[kk[l]] <= t[l]:
+                        out[kk[l], col, 0] = u[l]
+                        out[kk[l], col, 1] = v[l]
+                        kk[l] += 1
+                    status = -1
+                    t_ev = t_out[n_out - 1]
+                    if kk[l] >= n_out:
+                        status = T_FINAL
+                    else:
+                        rp = pursuer_radius_at(t[l], u[l], v[l], kappa, m)
+                        if (u[l] - rp) ** 2 + v[l] * v[l] < collide_d * collide_d:
+                            status = COLLIDED
+                            t_ev = t[l]
+                        else:
+                            if esc[l] == math.inf and u[l] * u[l] + v[l] * v[l] >= escape_radius * escape_radius:
+                                esc[l] = t[l]
+                            if t[l] >= t_valid:
+                                status = LEADER_LOST
+                                t_ev = t[l]
+                            elif nst[l] >= max_steps:
+                                status = MAX_STEPS
+                                t_ev = t[l]
+                    if status >= 0:
+                        _lane_finish(l, status, t_ev, out, a, t, u, v, kk, idx, nst, nrh, esc, out_status,
+                                     out_tev, out_tesc, out_steps, out_rhs)
+                        if nxt < b:
+                            _lane_start(l, nxt, u0, v0, kappa, t_out, t_valid, rtol, atol, m, t, u, v, fu, fv,
+                                        h_abs, kk, idx, nst, nrh, esc, rej, fresh)
+                            nxt += 1
+                        continue
+                    fresh[l] = False
+                    bound[l] = min(t_out[kk[l]], t_valid)
+                    min_step[l] = 10.0 * max(abs(t[l]) * 2.220446049250313e-16, 5e-324)
+                    if h_abs[l] < min_step[l]:
+                        h_abs[l] = min_step[l]
+                    rej[l] = False
+                elif h_abs[l] < min_step[l]:
+                    _lane_finish(l, STEP_FAILED, t[l], out, a, t, u, v, kk, idx, nst, nrh, esc, out_status,
+                                 out_tev, out_tesc, out_steps, out_rhs)
+                    if nxt < b:
+                        _lane_start(l, nxt, u0, v0, kappa, t_out, t_valid, rtol, atol, m, t, u, v, fu, fv, h_abs,
+                                    kk, idx, nst, nrh, esc, rej, fresh)
+                        nxt += 1
+                    continue
+                tn = t[l] + h_abs[l]
+                if tn - bound[l] > 0.0:
+                    tn = bound[l]
+                t_new[l] = tn
+                hh[l] = tn - t[l]
+                h_abs[l] = abs(hh[l])
+                n_active += 1
+                break
+        if n_active == 0:
+            break
+        # phase 2: the stages, lanes interleaved
+        for l in range(L):
+            Ku[0, l] = fu[l]
+            Kv[0, l] = fv[l]
+        for s in range(1, N_STAGES):
+            for l in range(L):
+                if idx[l] >= 0:
+                    du = 0.0
+                    dv = 0.0
+                    for j in range(s):
+                        du += Ku[j, l] * A[s, j]
+                        dv += Kv[j, l] * A[s, j]
+                    h = hh[l]
+                    Ku[s, l], Kv[s, l] = rhs(t[l] + C[s] * h, u[l] + du * h, v[l] + dv * h, kappa, m)
+        for l in range(L):
+            if idx[l] >= 0:
+                bu = 0.0
+                bv = 0.0
+                for j in range(N_STAGES):
+                    bu += Ku[j, l] * B[j]
+                    bv += Kv[j, l] * B[j]
+                h = hh[l]
+                un[l] = u[l] + h * bu
+                vn[l] = v[l] + h * bv
+                Ku[N_STAGES, l], Kv[N_STAGES, l] = rhs(t[l] + h, un[l], vn[l], kappa, m)
+        # phase 3: error norms, accept or reject
+        for l in range(L):
+            if idx[l] < 0:
+                continue
+            nrh[l] += N_STAGES
+            su = atol + max(abs(u[l]), abs(un[l])) * rtol
+            sv = atol + max(abs(v[l]), abs(vn[l])) * rtol
+            e5u = 0.0
+            e5v = 0.0
+            e3u = 0.0
+            e3v = 0.0
+            for j in range(N_STAGES + 1):
+                e5u += Ku[j, l] * E5[j]
+                e5v += Kv[j, l] * E5[j]
+                e3u += Ku[j, l] * E3[j]
+                e3v += Kv[j, l] * E3[j]
+            e5u /= su
+            e5v /= sv
+            e3u /= su
+            e3v /= sv
+            e5 = e5u * e5u + e5v * e5v
+            e3 = e3u * e3u + e3v * e3v
+            if e5 == 0.0 and e3 == 0.0:
+                err = 0.0
+            else:
+                err = abs(hh[l]) * e5 / math.sqrt((e5 + 0.01 * e3) * 2.0)
+            fun_ = Ku[N_STAGES, l]
+            fvn = Kv[N_STAGES, l]
+            if not (math.isfinite(un[l]) and math.isfinite(vn[l]) and math.isfinite(fun_) and math.isfinite(fvn)):
+                err = math.inf
+            if err < 1.0:
+                if err == 0.0:
+                    factor = MAX_FACTOR
+                else:
+                    factor = min(MAX_FACTOR, SAFETY * err**ERROR_EXPONENT)
+                if rej[l]:
+                    factor = min(1.0, factor)
+                h_abs[l] *= factor
+                t[l] = t_new[l]
+                u[l] = un[l]
+                v[l] = vn[l]
+                fu[l] = fun_
+                fv[l] = fvn
+                nst[l] += 1
+                fresh[l] = True
+            else:
+                if math.isfinite(err):
+                    h_abs[l] *= max(MIN_FACTOR, SAFETY * err**ERROR_EXPONENT)
+                else:
+                    h_abs[l] *= MIN_FACTOR
+                rej[l] = True
+
+
+@_pjit
+def batch_outputs_lanes(u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m, collide_d, escape_radius, out,
+                        out_status, out_tev, out_tesc, out_steps, out_rhs):
+    """:func:`batch_outputs` with :func:`outputs_block` over blocks of BLOCK trajectories (same results)."""
+    n = u0.shape[0]
+    n_blocks = (n + BLOCK - 1) // BLOCK
+    for q in numba.prange(n_blocks):
+        a = q * BLOCK
+        b = min(n, a + BLOCK)
+        outputs_block(a, b, u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m, collide_d, escape_radius,
+                      out[:, a:b, :], out_status[a:b], out_tev[a:b], out_tesc[a:b], out_steps[a:b], out_rhs[a:b])

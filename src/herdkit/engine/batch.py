@@ -36,6 +36,7 @@ __all__ = [
 
 Array = NDArray[np.float64]
 _EMPTY = np.zeros(2)
+_EMPTY2 = np.zeros((1, 4))
 N_LEVELS = 31
 """Lyapunov levels checked by a certificate: s_cap·2^-j, j = 0…30 (radii down to 2^-15·tol)."""
 N_ANGLES = 48
@@ -86,7 +87,7 @@ def workers_context(workers: int | None) -> Iterator[int]:
 
 def fixed_model(params: HerdingParams, rp: float) -> tuple:
     """Evaders with the pursuer at the constant radius rp (the circle law: rp = R)."""
-    return (K.MODE_FIXED, float(rp), params.R, params.k1, params.k, params.omega, 1.0, _EMPTY, _EMPTY)
+    return (K.MODE_FIXED, float(rp), params.R, params.k1, params.k, params.omega, 1.0, _EMPTY2, _EMPTY)
 
 
 def circle_model(params: HerdingParams) -> tuple:
@@ -95,12 +96,13 @@ def circle_model(params: HerdingParams) -> tuple:
 
 def own_model(params: HerdingParams) -> tuple:
     """The evader is the leader: r_p = R e^{k1 (r − κ)} of its own radius r."""
-    return (K.MODE_OWN, 0.0, params.R, params.k1, params.k, params.omega, 1.0, _EMPTY, _EMPTY)
+    return (K.MODE_OWN, 0.0, params.R, params.k1, params.k, params.omega, 1.0, _EMPTY2, _EMPTY)
 
 
 def table_model(params: HerdingParams, table: "LeaderTable") -> tuple:
     """Followers of a leader whose radius is read from ``table``."""
-    return (K.MODE_TABLE, 0.0, params.R, params.k1, params.k, params.omega, table.dt, table.r, table.dr)
+    return (K.MODE_TABLE, 1.0 / table.dt, params.R, params.k1, params.k, params.omega, table.dt, table.rp_coef,
+            _EMPTY)
 
 
 # --------------------------------------------------------------------------- targets
@@ -196,9 +198,9 @@ def _targets_array(targets: Sequence[Target]) -> Array:
 class LeaderTable:
     """The leader's radius on a uniform grid t_i = i·dt, shared by all followers.
 
-    Followers read r0(t) by cubic Hermite interpolation on (r0, ṙ0), whose error is
-    at most dt⁴/384 · max|r0''''| per interval (dt = 2^-10 by default; measured in
-    the tests). ``t_valid`` < t_final when the leader collided or escaped there.
+    Followers read the pursuer radius r_p(t) = R e^{k1 (r0(t) − κ)} by cubic Hermite
+    interpolation on (r_p, ṙ_p = k1 r_p ṙ0), whose error is at most
+    dt⁴/384 · max|d⁴r_p/dt⁴| per interval (dt = 2^-10 by default; measured in the tests). ``t_valid`` < t_final when the leader collided or escaped there.
     After ``settle_time`` the leader is provably inside a contracting Lyapunov
     ellipse of its equilibrium ``equilibrium``; ``drp[i]`` bounds |r_p(s) − R*| for
     all s ≥ t_i (inf before settling) and ``rpmax[i]`` bounds r_p(s) for all s ≥ t_i
@@ -213,6 +215,9 @@ class LeaderTable:
     uv: Array
     r: Array
     dr: Array
+    rp: Array
+    rp_dot: Array
+    rp_coef: Array
     drp: Array
     rpmax: Array
     t_valid: float
@@ -230,9 +235,14 @@ class LeaderTable:
         return self.equilibrium.pursuer_radius if self.equilibrium is not None else math.nan
 
     def r_at(self, t: ArrayLike) -> Array:
-        """r0(t) as the followers see it (Hermite interpolation)."""
+        """The leader radius r0(t), Hermite-interpolated like r_p."""
         tt = np.atleast_1d(np.asarray(t, dtype=float))
         return np.array([K.hermite(x, self.dt, self.r, self.dr) for x in tt]).reshape(np.shape(t))
+
+    def rp_at(self, t: ArrayLike) -> Array:
+        """The pursuer radius r_p(t) as the followers see it (Hermite interpolation)."""
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        return np.array([K.hermite_poly(x, 1.0 / self.dt, self.rp_coef) for x in tt]).reshape(np.shape(t))
 
 
 def leader_table(
@@ -318,6 +328,9 @@ def leader_table(
         uv=uv,
         r=np.ascontiguousarray(r),
         dr=np.ascontiguousarray(dr),
+        rp=np.ascontiguousarray(rp),
+        rp_dot=np.ascontiguousarray(params.k1 * rp * dr),
+        rp_coef=K.hermite_coefficients(dt, rp, params.k1 * rp * dr),
         drp=drp,
         rpmax=np.ascontiguousarray(rpmax),
         t_valid=t_valid,
@@ -459,7 +472,7 @@ def run_outputs(
                 if block is None or block.shape[1] != b - a:
                     block = np.empty((t_out.size, b - a, 2))
                 target = block
-            K.batch_outputs(np.ascontiguousarray(u0[a:b]), np.ascontiguousarray(v0[a:b]), float(kappa), t_out,
+            K.batch_outputs_lanes(np.ascontiguousarray(u0[a:b]), np.ascontiguousarray(v0[a:b]), float(kappa), t_out,
                             float(t_valid), float(rtol), float(atol), int(max_steps), model,
                             float(collision_distance), float(escape_radius), target, info["status"][a:b],
                             info["t_event"][a:b], info["t_escape"][a:b], info["n_steps"][a:b], info["n_rhs"][a:b])
