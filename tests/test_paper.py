@@ -74,7 +74,7 @@ def test_circle_law_figures_draw_r_s1_r_s2_and_the_pursuer_circle():
     art = artists_by_gid(fig11)
     assert point(art["point:eq:r_s2"]) == pytest.approx(tuple(eqs["r_s2"].uv), abs=1e-12)
     assert point(art["point:eq:r_s1"]) == pytest.approx(tuple(eqs["r_s1"].uv), abs=1e-12)
-    fig17, _ = theory._fig_singh17()
+    fig17, _ = theory._fig_singh17(quality="quick")
     art = artists_by_gid(fig17)
     for label in ("r_s1", "r_s2"):
         assert circle_radius(art[f"circle:{label}"]) == pytest.approx(eqs[label].r, rel=1e-12)
@@ -126,7 +126,7 @@ def test_public_figure_functions_return_figures_and_accept_ax():
 
 @pytest.fixture(scope="module")
 def numbers():
-    return numbers_document()
+    return numbers_document(quality="quick")
 
 
 def test_every_paper_number_has_a_verdict_and_differences_have_reasons(numbers):
@@ -167,3 +167,32 @@ def test_printed_digits_rule():
     assert verdict_for_printed(0.445787, "0.4458")
     assert not verdict_for_printed(1.172381, "1.1728")
     assert verdict_for_printed(1.149055, "1.15")
+
+
+def test_fig4_and_fig12_draw_the_roa_library_results():
+    from herdkit.paper import roa
+    from herdkit.roa.lyapunov import kappa_upper_bound, pi_roa_radius
+    from herdkit.roa.manifold import circle_basin_boundary
+
+    fig, values = roa._fig4(quality="quick")
+    art = artists_by_gid(fig)
+    p = hk.HerdingParams(1.0, 2.0, 2.0, 1.0)
+    assert circle_radius(art["circle:c"]) == pytest.approx(kappa_upper_bound(p), rel=1e-12)
+    eq = equilibria(p, kappa=1.0)[0]
+    assert point(art["point:eq:common"]) == pytest.approx((eq.u, eq.v), abs=1e-12)
+    ell = roa._ellipse(2.0, 1.0, 1.0, "quick")
+    assert values["omega0_1_area"] == ell.area and values["omega0_1_verified"]
+    assert not values["omega0_1_contains_R(1)"]  # errata E13
+    assert values["brute_force_S_area"] > values["S_hat_area"]
+
+    fig, values = roa._fig12(quality="quick")
+    art = artists_by_gid(fig)
+    ell = roa.omega_s(1.0, "quick")
+    assert circle_radius(art["circle:pi-roa"]) == pytest.approx(pi_roa_radius(ell), rel=1e-12)
+    exact = circle_basin_boundary(hk.HerdingParams(1.0, 1.0, 2.0))
+    assert circle_radius(art["circle:exact-pi-roa"]) == pytest.approx(exact.pi_roa_radius, rel=1e-9)
+    fig17, _ = theory._fig_singh17(quality="quick")
+    b = artists_by_gid(fig17)["ellipse:omega_s"]
+    pts = np.stack([b.get_xdata(), b.get_ydata()], axis=-1)
+    w = pts - ell.center
+    assert np.allclose(np.einsum("ni,ij,nj->n", w, ell.A, w), 1.0)  # the drawn curve is Ω_s's boundary

@@ -7,7 +7,7 @@ import pytest
 
 from herdkit.cli import main
 
-QUICK = ["--quick", "--only", "cubic,fig5,fig4"]
+QUICK = ["--quick", "--only", "cubic,fig5"]
 
 
 def run(capsys, *argv):
@@ -34,7 +34,8 @@ def test_reproduce_writes_figures_numbers_and_reports(produced):
     assert doc["quality"] == "quick"
     assert {n["verdict"] for n in doc["numbers"]} <= {"reproduced", "differs"}
     assert doc["figures"]["fig5"] == {"png": "figures/fig5.png", "svg": "figures/fig5.svg"}
-    assert "not_yet_reproduced" in doc["figures"]["fig4"] or "png" in doc["figures"]["fig4"]
+    assert set(doc["figures"]) == {"cubic", "fig5"}
+    assert all(set(n["figures"]) & {"cubic", "fig5"} for n in doc["numbers"])  # --only narrows the numbers too
     md = (produced / "report.md").read_text()
     assert "![fig5](figures/fig5.png)" in md and "## Errata" in md and "E1." in md
     html = (produced / "report.html").read_text()

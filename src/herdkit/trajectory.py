@@ -256,3 +256,9 @@ class Trajectory:
         from .plotting import plot_trajectory
 
         return plot_trajectory(self, frame=frame, ax=ax, **kwargs)
+
+    def animate(self, path: str | os.PathLike, **kwargs):
+        """Write an animation (.gif or .mp4) of this run; see :func:`herdkit.animation.animate_trajectory`."""
+        from .animation import animate_trajectory
+
+        return animate_trajectory(self, path, **kwargs)

@@ -46,6 +46,8 @@ def register(sub) -> None:
     p.add_argument("--stop-on-escape", action="store_true", help="stop at the first escape")
     p.add_argument("--out", type=Path, metavar="F.npz", help="save the trajectory (.npz + .json sidecar)")
     p.add_argument("--plot", type=Path, metavar="F.png", help="plot evaders, pursuer and target in --frame")
+    p.add_argument("--animate", type=Path, metavar="F.gif|F.mp4",
+                   help="animate the run in --frame (GIF via Pillow; MP4 needs pip install \"herdkit[video]\")")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(run=run)
 
@@ -109,6 +111,15 @@ def run(args: argparse.Namespace) -> int:
         check_writable(args.out, argument="--out", suffixes=(".npz",))
     if args.plot is not None:
         check_writable(args.plot, argument="--plot", suffixes=PLOT_SUFFIXES)
+    if args.animate is not None:
+        from ..animation import SUFFIXES, MissingVideoBackend, ffmpeg_path
+
+        check_writable(args.animate, argument="--animate", suffixes=SUFFIXES)
+        if args.animate.suffix.lower() == ".mp4":
+            try:
+                ffmpeg_path()
+            except MissingVideoBackend as exc:
+                raise ValueError(f"`--animate`: {exc}") from None
     t_eval = np.linspace(0.0, args.t_final, args.samples)
     traj = simulate(
         params,
@@ -128,6 +139,8 @@ def run(args: argparse.Namespace) -> int:
         from ..plotting import save_figure
 
         save_figure(traj.plot(frame=args.frame), args.plot)
+    if args.animate is not None:
+        traj.animate(args.animate, frame=args.frame)
     if args.json:
         emit_json(traj.summary())
     else:
@@ -155,3 +168,5 @@ def _print_human(traj, args) -> None:
         w(f"  saved {args.out} (+ {args.out.with_suffix('.json').name})\n")
     if args.plot is not None:
         w(f"  plotted {args.plot}\n")
+    if args.animate is not None:
+        w(f"  animated {args.animate}\n")

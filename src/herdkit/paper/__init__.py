@@ -18,7 +18,7 @@ from typing import Callable
 
 from . import circle, roa, spiral, theory
 from .circle import fig10, fig11
-from .roa import fig3
+from .roa import fig3, fig4, fig12
 from .spiral import fig5, fig6, fig7, fig8, fig9
 from .theory import fig_cos_sin2, fig_cubic, fig_singh17
 
@@ -30,6 +30,8 @@ __all__ = [
     "fig_cubic",
     "fig_singh17",
     "fig3",
+    "fig4",
+    "fig12",
     "fig5",
     "fig6",
     "fig7",
@@ -58,11 +60,6 @@ class FigureSpec:
     public: Callable | None = field(default=None, compare=False)
 
 
-ROA_MISSING = (
-    "needs the Lyapunov region-of-attraction estimates of issue 5 ({what}) as library functions in herdkit.roa; "
-    "they are not there yet, so this figure is not drawn (nothing is made up in its place)."
-)
-
 FIGURES: dict[str, FigureSpec] = {
     spec.name: spec
     for spec in (
@@ -86,7 +83,8 @@ FIGURES: dict[str, FigureSpec] = {
             "Green: pursuer circle, red: unstable limit cycle, blue: stable limit cycle, dotted: estimation of ROA.",
             theory._fig_singh17,
             ("R = 2, k = 1, ω = 1 (the caption gives no values; these are the paper's ROA example of Section 5.4).",
-             "The dotted ROA estimate Ω_s is not drawn: it needs the circle-law Lyapunov ellipse of issue 5."),
+             "Dotted: the optimised Lyapunov ellipse Ω_s (herdkit.roa.lyapunov.leader_ellipse), verified V̇ < 0 on "
+             "the whole ellipse; it covers 12 % of the exact basin (errata E14)."),
             public=fig_singh17,
         ),
         FigureSpec(
@@ -101,8 +99,13 @@ FIGURES: dict[str, FigureSpec] = {
             "fig4", "Fig 4: Ω0(κ), Ŝ and the brute-force S", "fig:singh22",
             "Estimation of S in (u, v)-frame for κ = 1, R* = 1.15, ω = 2, k = 1, k1 = 1, R = 2. Two separate "
             "trajectories starting from (1, 0) and (1, 0.5216) converge to (r0*(1), ψ0*(1)).",
-            None, missing=ROA_MISSING.format(what="the optimised ellipse Ω0(κ) swept over κ ∈ [0, c], giving Ŝ"),
-            notes=("The caption's numbers are checked anyway (numbers: fig4.*).",),
+            roa._fig4,
+            ("Ω0(1): herdkit.roa.lyapunov.leader_ellipse; Ŝ: kappa_sweep over κ ∈ (0, c] (12 values by default, "
+             "32 with --full); brute-force S: herdkit.basin(case='farthest') on ±1.25c.",
+             "Unlike the paper's figure, Ω0(1) does not contain R(1): no quadratic Lyapunov ellipse does (errata E13); "
+             "Ŝ is therefore tiny, while the brute-force S covers the whole disc r ≤ c and more.",
+             "The caption's two starts are (r, ψ) = (1, 0) and (1, 0.5216); both converge (numbers: fig4.*)."),
+            public=roa.fig4,
         ),
         FigureSpec(
             "fig5", "Fig 5: one evader, xy frame, ω = 2", "singh8",
@@ -150,7 +153,12 @@ FIGURES: dict[str, FigureSpec] = {
         FigureSpec(
             "fig12", "Fig 12: rotated Ω_s(θ) and their intersection (PI-ROA)", "ROA_interseaction",
             "(a) Rotated ROA in {x, y}-frame, (b) Intersection of all ROA represents a circle in {x, y}-frame.",
-            None, missing=ROA_MISSING.format(what="the circle-law ellipse Ω_s, its rotations Ω_s(θ) and their intersection"),
+            roa._fig12,
+            ("R = 2, k = 1, ω = 1 (Section 5.4). Ω_s: herdkit.roa.lyapunov.leader_ellipse; rotations: rotated(); "
+             "the intersection over all θ is the disc of radius pi_roa_radius(Ω_s) (the pink circle of the paper).",
+             "Green dashed: the exact PI-ROA from the saddle's stable manifold (herdkit.roa.manifold, errata E14), "
+             "almost five times larger."),
+            public=roa.fig12,
         ),
     )
 }

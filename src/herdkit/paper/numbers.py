@@ -122,8 +122,12 @@ def _settled(p, evaders, t_final):
     return simulate(p, evaders, t_final, t_eval=np.linspace(0.0, t_final, 201))
 
 
-def paper_numbers() -> list[PaperNumber]:
-    """Compute every entry (a few seconds: one equilibrium solve and one simulation each)."""
+def paper_numbers(quality: str = "default") -> list[PaperNumber]:
+    """Compute every entry (seconds: equilibrium solves, short simulations, one Lyapunov ellipse).
+
+    ``quality`` sets the verification density of the Lyapunov ellipse Ω0(1) (see
+    :mod:`herdkit.paper.roa`).
+    """
     out: list[PaperNumber] = []
     kappa = math.hypot(*LEADER_START)
 
@@ -182,6 +186,24 @@ def paper_numbers() -> list[PaperNumber]:
             source="herdkit.simulate(..., t_final=80) vs herdkit.equilibria(..., kappa=1.0)",
             figures=["fig4"], reason=f"final distance in (r, psi) to the equilibrium: {err:.2e}.{note}",
         ))
+
+    from .roa import _ellipse
+
+    ell = _ellipse(2.0, 1.0, 1.0, quality)
+    psi_grid = np.linspace(-np.pi, np.pi, 720, endpoint=False)
+    on_r1 = np.stack([np.cos(psi_grid), np.sin(psi_grid)], axis=-1)
+    admitted = float(np.mean(ell.contains(on_r1)))
+    out.append(_claim(
+        "fig4.R1_in_Omega0", "Section 3.3 text on Fig 4 (label fig:singh22)",
+        "R(1) = {r = 1} is contained in the optimised ellipse Omega0(1)", "R(1) subset of Omega0(1)",
+        ell.verified and admitted == 1.0, ell.area,
+        source="herdkit.roa.lyapunov.leader_ellipse(HerdingParams(1, 2, 2, 1), 1.0); herdkit value: its area",
+        figures=["fig4"], errata="E13" if admitted < 1.0 else None,
+        reason=(f"herdkit's optimised, verified Omega0(1) has area {ell.area:.4f} and admits {admitted:.1%} of the starts "
+                "on r = 1; no quadratic Lyapunov ellipse contains R(1) (a scan of 291,600 ellipses, errata E13). "
+                "Every start on r = 1 converges in simulation all the same: the claim holds for the true region of "
+                "attraction, not for its ellipse estimate." if admitted < 1.0 else "R(1) lies in Omega0(1)."),
+    ))
 
     # ---- Figs 10-11: circle law, three evaders
     pc2, pc1 = params(CIRCLE, 2.0), params(CIRCLE, 1.0)
@@ -275,11 +297,11 @@ def paper_numbers() -> list[PaperNumber]:
     return out
 
 
-def numbers_document(entries: list[PaperNumber] | None = None) -> dict[str, Any]:
+def numbers_document(entries: list[PaperNumber] | None = None, *, quality: str = "default") -> dict[str, Any]:
     """The ``numbers.json`` object: entries plus counts."""
     from .._version import __version__
 
-    entries = paper_numbers() if entries is None else entries
+    entries = paper_numbers(quality) if entries is None else entries
     counts = {REPRODUCED: 0, DIFFERS: 0}
     for e in entries:
         counts[e.verdict] += 1

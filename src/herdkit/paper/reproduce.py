@@ -143,7 +143,7 @@ def reproduce(
             entries.append({"name": name, "title": spec.title, "label": spec.label, "caption": spec.caption,
                             "files": files, "values": values, "notes": list(spec.notes), "missing": "", "seconds": dt})
         t0 = time.perf_counter()
-        doc = numbers_document()
+        doc = numbers_document(quality=q.name)
         if only is not None:
             doc["numbers"] = [n for n in doc["numbers"] if set(n["figures"]) & set(names)] or doc["numbers"]
             doc["counts"] = {v: sum(n["verdict"] == v for n in doc["numbers"]) for v in ("reproduced", "differs")}

@@ -117,12 +117,17 @@ def _fig4(ax=None, *, quality="default"):
     ell = _ellipse(2.0, 1.0, 1.0, q.name)
     sweep = _sweep(q.name)
     eq = equilibria(p, kappa=1.0)[0]
-    fig, ax = new_axes(ax, figsize=(8.5, 6.5))
+    fig, ax = new_axes(ax, figsize=(10.0, 6.5))
     from matplotlib.colors import ListedColormap
 
     ax.imshow(np.where(res.in_basin, 1.0, np.nan), origin="lower", extent=res.extent, cmap=ListedColormap(["#cfe8ff"]),
               interpolation="nearest", aspect="equal")
     ax.fill([], [], color="#cfe8ff", label=f"brute-force S (area {res.area:.4f} on the {res.grid}² grid)")
+    undecided = res.labels == -1
+    if undecided.any():
+        ax.imshow(np.where(undecided, 1.0, np.nan), origin="lower", extent=res.extent, cmap=ListedColormap(["#bbbbbb"]),
+                  interpolation="nearest", aspect="equal")
+        ax.fill([], [], color="#bbbbbb", label=f"undecided by t = {res.t_final:g} ({undecided.mean():.1%})")
     draw_circle(ax, c, name="c", color="tab:gray", ls="--", lw=1.0, label=f"r = c = ln(2k1²R²)/(2k1) = {c:.4f}")
     draw_circle(ax, 1.0, name="R(1)", color="k", lw=1.2, label="R(1) = {r = κ = 1}")
     b = _closed(ell.boundary(512))
@@ -153,6 +158,8 @@ def _fig4(ax=None, *, quality="default"):
         "sweep_kappas": len(sweep.kappas),
         "sweep_all_verified": all(e.verified for e in sweep.ellipses),
         "brute_force_S_area": res.area,
+        "brute_force_S_extent": list(res.extent),
+        "brute_force_undecided_fraction": float(np.mean(res.labels == -1)),
         "brute_force_grid": res.grid,
         "disc_area_pi_c2": math.pi * c * c,
     }

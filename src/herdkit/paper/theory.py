@@ -150,13 +150,21 @@ def _fig_singh17(ax=None, *, omega: float = 1.0, quality="default"):
     draw_point(ax, s1.uv, name="eq:r_s1", color="tab:red", label=f"(r_s1, ψ_s1) = ({s1.r:.4f}, {s1.psi:.4f})")
     draw_point(ax, s2.uv, name="eq:r_s2", color="tab:blue", label=f"(r_s2, ψ_s2) = ({s2.r:.4f}, {s2.psi:.4f})")
     draw_point(ax, (s2.pursuer_radius, 0.0), name="pursuer", marker="s", color="tab:green", ms=6)
+    from .roa import omega_s
+
+    ell = omega_s(p.omega, quality)
+    b = ell.boundary(512)
+    (roa_line,) = ax.plot(np.append(b[:, 0], b[0, 0]), np.append(b[:, 1], b[0, 1]), ":", color="k", lw=1.4,
+                          label=f"estimated ROA Ω_s ({'verified' if ell.verified else 'NOT verified'}, area {ell.area:.4f})")
+    roa_line.set_gid("ellipse:omega_s")
     ax.plot([0.0], [0.0], "x", color="k", ms=8)
     ax.set_aspect("equal")
     ax.set_xlabel("u")
     ax.set_ylabel("v")
     ax.set_title(f"Circle law, (u, v) frame: R = {p.R:g}, k = {p.k:g}, ω = {p.omega:g}")
     ax.legend(loc="lower left", fontsize="small")
-    values = {"r_s1": s1.r, "psi_s1": s1.psi, "r_s2": s2.r, "psi_s2": s2.psi, "pursuer_radius": s2.pursuer_radius}
+    values = {"r_s1": s1.r, "psi_s1": s1.psi, "r_s2": s2.r, "psi_s2": s2.psi, "pursuer_radius": s2.pursuer_radius,
+              "omega_s_area": ell.area, "omega_s_verified": ell.verified}
     return fig, values
 
 
@@ -165,7 +173,7 @@ def fig_singh17(ax=None, *, omega: float = 1.0, quality="default"):
     (red), stable limit cycle r_s2 (blue) and the two equilibria (paper label ``singh17``).
 
     R = 2, k = 1 and, since the caption gives no ω, ω = 1 (the paper's ROA example of
-    Section 5.4). The dotted ROA estimate of the caption is not drawn (see the report).
+    Section 5.4). Dotted: the optimised, verified Lyapunov ellipse Ω_s of issue 5.
     Returns the Matplotlib figure.
     """
     return _fig_singh17(ax, omega=omega, quality=quality)[0]
