@@ -64,9 +64,11 @@ def main() -> None:
 
     for n in args.sizes:
         flock = big[:n] if n <= big.shape[0] else disc(n)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         res = simulate_flock(P, flock, T_EVAL, rtol=args.rtol, atol=args.atol, store=1000, workers=args.workers)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        print(f"engine, {n} evaders: CPU time of all threads {cpu:.2f} s ({cpu / n * 1e6:.2f} us per evader); "
+              f"load average now {os.getloadavg()[0]:.2f} (other processes share the cores)")
         r_end = np.hypot(res.final_uv[:, 0], res.final_uv[:, 1])
         print(f"engine, {n} evaders: {wall:.2f} s wall ({wall / n * 1e6:.2f} us per evader, "
               f"ratio baseline/engine {t_ref / (wall / n):.0f}x), {res.n_rhs.mean():.0f} RHS evaluations and "

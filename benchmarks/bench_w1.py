@@ -71,10 +71,12 @@ def main() -> None:
     hk.basin(P, "follower", kappa=1.0, grid=4, extent=EXTENT, t_final=T_FINAL)  # compile / load the cache
     print(f"warm-up (compile or cache load): {time.perf_counter() - t0:.2f} s")
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     res = hk.basin(P, "follower", kappa=1.0, psi0=0.0, grid=n, extent=EXTENT, t_final=T_FINAL, rtol=1e-8,
                    atol=1e-10, workers=args.workers)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    print(f"engine: CPU time of all threads {cpu:.2f} s ({cpu / (n * n) * 1e6:.2f} us per trajectory); "
+          f"load average now {os.getloadavg()[0]:.2f} (other processes share the cores)")
     per = wall / (n * n)
     print(f"engine: {wall:.2f} s wall for the grid (leader table included), {per * 1e6:.2f} us per trajectory")
     print(f"engine: {res.n_rhs.mean():.1f} RHS evaluations and {res.n_steps.mean():.1f} steps per trajectory")

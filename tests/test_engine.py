@@ -387,3 +387,23 @@ def test_interleaved_lanes_are_bit_identical_to_one_at_a_time(w1_table):
 
     for a, b in zip(run(K.batch_outputs), run(K.batch_outputs_lanes)):
         np.testing.assert_array_equal(a, b)
+
+
+def test_farthest_labels_equal_simulate_reference():
+    """κ = each point's own radius; k1 = 0.3 so that the far points are still crawling in at t_final."""
+    p = hk.HerdingParams(k=1.0, omega=2.0, R=2.0, k1=0.3)
+    g = np.linspace(-2.9, 2.9, 6)
+    pts = np.array([(x, y) for y in g for x in g])
+    res = label_leaders(p, pts, t_final=100.0)
+    seen = set()
+    for pt, lab, fin in zip(pts, res.labels, res.final):
+        kappa = float(np.hypot(*pt))
+        eq = min(hk.equilibria(p, kappa=kappa), key=lambda e: math.hypot(e.u - fin[0], e.v - fin[1]))
+        end = solve_ivp(leader_rhs, (0, 100), pt, args=(kappa, p), method="DOP853", rtol=1e-10, atol=1e-12).y[:, -1]
+        d = math.hypot(end[0] - eq.u, end[1] - eq.v)
+        if d < 1e-3:
+            assert lab == 0, (pt, d)
+        elif d > 5e-3:
+            assert lab == UNDECIDED, (pt, d)
+        seen.add(int(lab))
+    assert seen == {0, UNDECIDED}
