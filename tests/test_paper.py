@@ -196,3 +196,18 @@ def test_fig4_and_fig12_draw_the_roa_library_results():
     pts = np.stack([b.get_xdata(), b.get_ydata()], axis=-1)
     w = pts - ell.center
     assert np.allclose(np.einsum("ni,ij,nj->n", w, ell.A, w), 1.0)  # the drawn curve is Ω_s's boundary
+
+
+def test_packaged_errata_is_docs_errata():
+    """A non-editable install reads src/herdkit/paper/errata.md; it must be docs/errata.md."""
+    from pathlib import Path
+
+    import herdkit.paper
+
+    packaged = Path(herdkit.paper.__file__).with_name("errata.md")
+    docs = Path(__file__).resolve().parents[1] / "docs" / "errata.md"
+    assert packaged.is_file(), "src/herdkit/paper/errata.md is missing from the package"
+    assert packaged.read_text(encoding="utf-8") == docs.read_text(encoding="utf-8"), (
+        "src/herdkit/paper/errata.md differs from docs/errata.md: run python scripts/make_gallery.py "
+        "(or copy docs/errata.md there)"
+    )

@@ -103,7 +103,9 @@ FIGURES: dict[str, FigureSpec] = {
             ("Ω0(1): herdkit.roa.lyapunov.leader_ellipse; Ŝ: kappa_sweep over κ ∈ (0, c] (12 values by default, "
              "32 with --full); brute-force S: herdkit.basin(case='farthest') on ±1.25c.",
              "Unlike the paper's figure, Ω0(1) does not contain R(1): no quadratic Lyapunov ellipse does (errata E13); "
-             "Ŝ is therefore tiny, while the brute-force S covers the whole disc r ≤ c and more.",
+             "Ŝ is therefore tiny, while the brute-force S covers the whole drawn square (the disc r ≤ c and more; "
+             "cells near the target that have not settled by t_final are grey): the paper's Remark that S is "
+             "significantly larger than Ŝ, made quantitative.",
              "The caption's two starts are (r, ψ) = (1, 0) and (1, 0.5216); both converge (numbers: fig4.*)."),
             public=roa.fig4,
         ),

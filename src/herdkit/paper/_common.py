@@ -9,7 +9,7 @@ from ..params import HerdingParams
 
 __all__ = ["Quality", "QUALITIES", "quality_of", "SPIRAL", "CIRCLE", "LEADER_START", "FOLLOWER_START", "CIRCLE_STARTS"]
 
-# The paper's spiral-law example (Section 3.3, Figs 3-9): R = 2, k = 1, k1 = 1, omega = 2 (or 5).
+# The paper's spiral-law example (Section 3.2, Figs 3-9): R = 2, k = 1, k1 = 1, omega = 2 (or 5).
 SPIRAL = {"k": 1.0, "R": 2.0, "k1": 1.0}
 # The circle law of Section 5 and Figs 10-12: R = 2, k = 1 (omega: see each figure).
 CIRCLE = {"k": 1.0, "R": 2.0, "k1": 0.0}

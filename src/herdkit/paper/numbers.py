@@ -194,7 +194,7 @@ def paper_numbers(quality: str = "default") -> list[PaperNumber]:
     on_r1 = np.stack([np.cos(psi_grid), np.sin(psi_grid)], axis=-1)
     admitted = float(np.mean(ell.contains(on_r1)))
     out.append(_claim(
-        "fig4.R1_in_Omega0", "Section 3.3 text on Fig 4 (label fig:singh22)",
+        "fig4.R1_in_Omega0", "Section 3.2 (Estimation of Stable Region) on Fig 4 (label fig:singh22)",
         "R(1) = {r = 1} is contained in the optimised ellipse Omega0(1)", "R(1) subset of Omega0(1)",
         ell.verified and admitted == 1.0, ell.area,
         source="herdkit.roa.lyapunov.leader_ellipse(HerdingParams(1, 2, 2, 1), 1.0); herdkit value: its area",
@@ -282,13 +282,13 @@ def paper_numbers(quality: str = "default") -> list[PaperNumber]:
     out.append(_formula("thm23.eig_real", "Theorem 23, eq. special_eigen_value", "Re lambda at (r_s2, psi_s2), omega = 2",
                         "(-k +- sqrt(9k^2 - 4 omega^2 (R^2 - r^2)^3)) / (2 (R^2 - r^2)^(3/2))", float(lam_paper[0].real),
                         float(lam[0].real), source="herdkit.stability(...).eigenvalues (of the model's Jacobian)", figures=["singh17"]))
-    out.append(_formula("thm23.eig_imag", "Theorem 23, eq. special_eigen_value", "|Im lambda| at (r_s2, psi_s2), omega = 2",
+    out.append(_formula("thm23.eig_imag", "Theorem 23, eq. special_eigen_value", "Im lambda (absolute value) at (r_s2, psi_s2), omega = 2",
                         "same formula", abs(float(lam_paper[0].imag)), abs(float(lam[0].imag)),
                         source="herdkit.stability(...).eigenvalues", figures=["singh17"]))
 
     # ---- the example satisfies the paper's sufficient conditions
     cond = conditions(params(SPIRAL, 2.0), kappa)
-    out.append(_claim("conditions.spiral_example", "Section 3.3 (Figs 3-9 parameters)",
+    out.append(_claim("conditions.spiral_example", "Section 3.2 (the example of Figs 3-9)",
                       "2 k1^2 R^2 > 1 and kappa < ln(2 k1^2 R^2)/(2 k1) for R = 2, k1 = 1, kappa = 1",
                       "the example satisfies the conditions", cond["spiral_gain"].holds and cond["kappa_bound"].holds,
                       cond["kappa_bound"].bound, source="herdkit.conditions(HerdingParams(1, 2, 2, 1), kappa)",

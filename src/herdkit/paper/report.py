@@ -39,10 +39,15 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
+def _cell(text: str) -> str:
+    return str(text).replace("|", "\\|")
+
+
 def numbers_table_md(numbers: list[dict]) -> str:
     """The paper-vs-herdkit table in Markdown."""
     rows = ["| id | where | quantity | paper | herdkit | simulated | verdict |", "|---|---|---|---|---|---|---|"]
     for n in numbers:
+        n = {k: (_cell(v) if isinstance(v, str) else v) for k, v in n.items()}
         verdict = n["verdict"] + (f" ({n['errata']})" if n.get("errata") and n["verdict"] == "differs" else "")
         paper = n["printed"] if n["kind"] != "formula" else f"{n['printed']} = {_fmt(n['paper'])}"
         rows.append(
@@ -186,10 +191,12 @@ def markdown_to_html(md: str) -> str:
 
 
 _CSS = """
-body { font-family: system-ui, sans-serif; max-width: 1100px; margin: 2em auto; padding: 0 1em; line-height: 1.45; color: #222; }
+body { font-family: system-ui, sans-serif; max-width: 1250px; margin: 2em auto; padding: 0 1em; line-height: 1.45; color: #222; }
 table { border-collapse: collapse; margin: 1em 0; font-size: 0.88em; }
 th, td { border: 1px solid #ccc; padding: 0.25em 0.5em; vertical-align: top; }
 th { background: #f3f3f3; }
+table.numbers td:nth-child(1) { white-space: nowrap; }
+tr.reason td { border-top: none; font-size: 0.9em; color: #555; }
 td.reproduced { color: #1a7f37; font-weight: bold; } td.differs { color: #b35900; font-weight: bold; }
 figure { margin: 1.5em 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
 figcaption { font-size: 0.92em; color: #444; }
@@ -209,17 +216,17 @@ window.addEventListener('load', function () {
 
 
 def _numbers_table_html(numbers: list[dict]) -> str:
-    rows = ["<table><thead><tr><th>id</th><th>where</th><th>quantity</th><th>paper</th><th>herdkit</th><th>simulated</th>"
-            "<th>difference</th><th>verdict</th><th>reason</th></tr></thead><tbody>"]
+    e = html.escape
+    rows = ["<table class=\"numbers\"><thead><tr><th>id</th><th>where</th><th>quantity</th><th>paper</th><th>herdkit</th>"
+            "<th>simulated</th><th>difference</th><th>verdict</th></tr></thead><tbody>"]
     for n in numbers:
         paper = n["printed"] if n["kind"] != "formula" else f"{n['printed']} = {_fmt(n['paper'])}"
         errata = f" ({n['errata']})" if n.get("errata") else ""
-        rows.append(
-            "<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in (n["id"], n["where"], n["quantity"], paper,
-                                                                        _fmt(n["herdkit"]), _fmt(n["simulated"]),
-                                                                        _fmt(n["difference"])))
-            + f"<td class=\"{n['verdict']}\">{html.escape(n['verdict'] + errata)}</td><td>{html.escape(n['reason'])}</td></tr>"
-        )
+        cells = (n["id"], n["where"], n["quantity"], paper, _fmt(n["herdkit"]), _fmt(n["simulated"]), _fmt(n["difference"]))
+        rows.append("<tr>" + "".join(f"<td>{e(str(x))}</td>" for x in cells)
+                    + f"<td class=\"{n['verdict']}\">{e(n['verdict'] + errata)}</td></tr>")
+        if n["reason"]:
+            rows.append(f"<tr class=\"reason\"><td></td><td colspan=\"7\">{e(n['reason'])}</td></tr>")
     rows.append("</tbody></table>")
     return "\n".join(rows)
 

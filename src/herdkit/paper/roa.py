@@ -122,7 +122,7 @@ def _fig4(ax=None, *, quality="default"):
 
     ax.imshow(np.where(res.in_basin, 1.0, np.nan), origin="lower", extent=res.extent, cmap=ListedColormap(["#cfe8ff"]),
               interpolation="nearest", aspect="equal")
-    ax.fill([], [], color="#cfe8ff", label=f"brute-force S (area {res.area:.4f} on the {res.grid}² grid)")
+    ax.fill([], [], color="#cfe8ff", label=f"brute-force S: {res.fraction:.1%} of the {res.grid}² grid converges")
     undecided = res.labels == -1
     if undecided.any():
         ax.imshow(np.where(undecided, 1.0, np.nan), origin="lower", extent=res.extent, cmap=ListedColormap(["#bbbbbb"]),
@@ -158,6 +158,7 @@ def _fig4(ax=None, *, quality="default"):
         "sweep_kappas": len(sweep.kappas),
         "sweep_all_verified": all(e.verified for e in sweep.ellipses),
         "brute_force_S_area": res.area,
+        "brute_force_S_fraction": res.fraction,
         "brute_force_S_extent": list(res.extent),
         "brute_force_undecided_fraction": float(np.mean(res.labels == -1)),
         "brute_force_grid": res.grid,

@@ -127,7 +127,7 @@ def _fig_cubic(ax=None, *, omega: float = 2.0, quality="default"):
     ax.set_ylabel("y")
     ax.set_ylim(-1.8 * abs(data["min"]), 1.8 * abs(data["max"]))
     ax.set_title(f"The circle-law cubic: R = {p.R:g}, k = {p.k:g}, ω = {p.omega:g}")
-    ax.legend(loc="upper left", fontsize="small")
+    ax.legend(loc="lower right", fontsize="small")
     values = {**data["roots"], "argmax": data["argmax"], "max": data["max"], "argmin": data["argmin"], "min": data["min"]}
     return fig, values
 
