@@ -627,6 +627,90 @@ BLOCK = 64
 
 
 @_jit
+def lanes_step(idx, t, u, v, fu, fv, hh, t_new, h_abs, un, vn, Ku, Kv, rej, fresh, nst, nrh, nrj, rtol, atol, kap, m):
+    """One step attempt (of size hh[l], to t_new[l]) for every active lane (idx[l] ≥ 0):
+    the DOP853 stages with the lanes interleaved, then SciPy's accept/reject rule per
+    lane. Accepted lanes get the new state and ``fresh`` set; rejected ones a smaller
+    h_abs and ``rej`` set. Same arithmetic as :func:`advance`, lane by lane."""
+    for l in range(idx.shape[0]):
+        Ku[0, l] = fu[l]
+        Kv[0, l] = fv[l]
+    for s in range(1, N_STAGES):
+        for l in range(idx.shape[0]):
+            if idx[l] >= 0:
+                du = 0.0
+                dv = 0.0
+                for j in range(s):
+                    du += Ku[j, l] * A[s, j]
+                    dv += Kv[j, l] * A[s, j]
+                h = hh[l]
+                Ku[s, l], Kv[s, l] = rhs(t[l] + C[s] * h, u[l] + du * h, v[l] + dv * h, kap[l], m)
+    for l in range(idx.shape[0]):
+        if idx[l] >= 0:
+            bu = 0.0
+            bv = 0.0
+            for j in range(N_STAGES):
+                bu += Ku[j, l] * B[j]
+                bv += Kv[j, l] * B[j]
+            h = hh[l]
+            un[l] = u[l] + h * bu
+            vn[l] = v[l] + h * bv
+            Ku[N_STAGES, l], Kv[N_STAGES, l] = rhs(t[l] + h, un[l], vn[l], kap[l], m)
+    # phase 3: error norms, accept or reject
+    for l in range(idx.shape[0]):
+        if idx[l] < 0:
+            continue
+        nrh[l] += N_STAGES
+        su = atol + max(abs(u[l]), abs(un[l])) * rtol
+        sv = atol + max(abs(v[l]), abs(vn[l])) * rtol
+        e5u = 0.0
+        e5v = 0.0
+        e3u = 0.0
+        e3v = 0.0
+        for j in range(N_STAGES + 1):
+            e5u += Ku[j, l] * E5[j]
+            e5v += Kv[j, l] * E5[j]
+            e3u += Ku[j, l] * E3[j]
+            e3v += Kv[j, l] * E3[j]
+        e5u /= su
+        e5v /= sv
+        e3u /= su
+        e3v /= sv
+        e5 = e5u * e5u + e5v * e5v
+        e3 = e3u * e3u + e3v * e3v
+        if e5 == 0.0 and e3 == 0.0:
+            err = 0.0
+        else:
+            err = abs(hh[l]) * e5 / math.sqrt((e5 + 0.01 * e3) * 2.0)
+        fun_ = Ku[N_STAGES, l]
+        fvn = Kv[N_STAGES, l]
+        if not (math.isfinite(un[l]) and math.isfinite(vn[l]) and math.isfinite(fun_) and math.isfinite(fvn)):
+            err = math.inf
+        if err < 1.0:
+            if err == 0.0:
+                factor = MAX_FACTOR
+            else:
+                factor = min(MAX_FACTOR, SAFETY * err**ERROR_EXPONENT)
+            if rej[l]:
+                factor = min(1.0, factor)
+            h_abs[l] *= factor
+            t[l] = t_new[l]
+            u[l] = un[l]
+            v[l] = vn[l]
+            fu[l] = fun_
+            fv[l] = fvn
+            nst[l] += 1
+            fresh[l] = True
+        else:
+            if math.isfinite(err):
+                h_abs[l] *= max(MIN_FACTOR, SAFETY * err**ERROR_EXPONENT)
+            else:
+                h_abs[l] *= MIN_FACTOR
+            rej[l] = True
+            nrj[l] += 1
+
+
+@_jit
 def _lane_start(l, i, u0, v0, kappa, t_out, t_valid, rtol, atol, m, t, u, v, fu, fv, h_abs, kk, idx, nst, nrh,
                 esc, rej, fresh):
     t[l] = 0.0
@@ -696,6 +780,8 @@ def outputs_block(a, b, u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m,
     esc = np.zeros(L)
     rej = np.zeros(L, dtype=np.bool_)
     fresh = np.zeros(L, dtype=np.bool_)
+    nrj = np.zeros(L, dtype=np.int64)
+    kap = np.full(L, kappa)
     n_out = t_out.shape[0]
     nxt = a
     for l in range(L):
@@ -764,82 +850,9 @@ def outputs_block(a, b, u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m,
                 break
         if n_active == 0:
             break
-        # phase 2: the stages, lanes interleaved
-        for l in range(L):
-            Ku[0, l] = fu[l]
-            Kv[0, l] = fv[l]
-        for s in range(1, N_STAGES):
-            for l in range(L):
-                if idx[l] >= 0:
-                    du = 0.0
-                    dv = 0.0
-                    for j in range(s):
-                        du += Ku[j, l] * A[s, j]
-                        dv += Kv[j, l] * A[s, j]
-                    h = hh[l]
-                    Ku[s, l], Kv[s, l] = rhs(t[l] + C[s] * h, u[l] + du * h, v[l] + dv * h, kappa, m)
-        for l in range(L):
-            if idx[l] >= 0:
-                bu = 0.0
-                bv = 0.0
-                for j in range(N_STAGES):
-                    bu += Ku[j, l] * B[j]
-                    bv += Kv[j, l] * B[j]
-                h = hh[l]
-                un[l] = u[l] + h * bu
-                vn[l] = v[l] + h * bv
-                Ku[N_STAGES, l], Kv[N_STAGES, l] = rhs(t[l] + h, un[l], vn[l], kappa, m)
-        # phase 3: error norms, accept or reject
-        for l in range(L):
-            if idx[l] < 0:
-                continue
-            nrh[l] += N_STAGES
-            su = atol + max(abs(u[l]), abs(un[l])) * rtol
-            sv = atol + max(abs(v[l]), abs(vn[l])) * rtol
-            e5u = 0.0
-            e5v = 0.0
-            e3u = 0.0
-            e3v = 0.0
-            for j in range(N_STAGES + 1):
-                e5u += Ku[j, l] * E5[j]
-                e5v += Kv[j, l] * E5[j]
-                e3u += Ku[j, l] * E3[j]
-                e3v += Kv[j, l] * E3[j]
-            e5u /= su
-            e5v /= sv
-            e3u /= su
-            e3v /= sv
-            e5 = e5u * e5u + e5v * e5v
-            e3 = e3u * e3u + e3v * e3v
-            if e5 == 0.0 and e3 == 0.0:
-                err = 0.0
-            else:
-                err = abs(hh[l]) * e5 / math.sqrt((e5 + 0.01 * e3) * 2.0)
-            fun_ = Ku[N_STAGES, l]
-            fvn = Kv[N_STAGES, l]
-            if not (math.isfinite(un[l]) and math.isfinite(vn[l]) and math.isfinite(fun_) and math.isfinite(fvn)):
-                err = math.inf
-            if err < 1.0:
-                if err == 0.0:
-                    factor = MAX_FACTOR
-                else:
-                    factor = min(MAX_FACTOR, SAFETY * err**ERROR_EXPONENT)
-                if rej[l]:
-                    factor = min(1.0, factor)
-                h_abs[l] *= factor
-                t[l] = t_new[l]
-                u[l] = un[l]
-                v[l] = vn[l]
-                fu[l] = fun_
-                fv[l] = fvn
-                nst[l] += 1
-                fresh[l] = True
-            else:
-                if math.isfinite(err):
-                    h_abs[l] *= max(MIN_FACTOR, SAFETY * err**ERROR_EXPONENT)
-                else:
-                    h_abs[l] *= MIN_FACTOR
-                rej[l] = True
+        # phases 2 and 3: the stages of all lanes interleaved, then accept or reject
+        lanes_step(idx, t, u, v, fu, fv, hh, t_new, h_abs, un, vn, Ku, Kv, rej, fresh, nst, nrh, nrj, rtol, atol,
+                   kap, m)
 
 
 @_pjit
@@ -853,3 +866,4 @@ def batch_outputs_lanes(u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m,
         b = min(n, a + BLOCK)
         outputs_block(a, b, u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m, collide_d, escape_radius,
                       out[:, a:b, :], out_status[a:b], out_tev[a:b], out_tesc[a:b], out_steps[a:b], out_rhs[a:b])
+
