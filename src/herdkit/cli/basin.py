@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from .._io import check_writable, current_command
-from ._common import add_law_arguments, emit_json, params_from_args, positive_int, positive_real, real
+from ._common import add_law_arguments, emit_json, params_from_args, positive_real, real
 
 PAPER_DEFAULTS = {"k": 1.0, "omega": 2.0, "R": 2.0, "k1": 1.0}
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")

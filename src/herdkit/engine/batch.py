@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Iterator, Sequence
 
 import numba
@@ -366,13 +365,6 @@ def follower_target(params: HerdingParams, table: LeaderTable, u: float, v: floa
 
 
 # --------------------------------------------------------------------------- runs
-
-
-@dataclass
-class RunStats:
-    seconds: float = 0.0
-    compile_seconds: float = 0.0
-    workers: int = 1
 
 
 def run_label(

@@ -14,7 +14,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from .. import frames
 from ..params import HerdingParams, as_flock, kappa_of, leader_of
-from . import _kernels as K
 from .batch import circle_model, leader_table, run_outputs, table_model
 
 __all__ = ["FlockResult", "simulate_flock", "DEFAULT_MAX_MEMORY"]

@@ -30,7 +30,6 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
-from numpy.typing import NDArray
 
 from .._io import load_npz_with_sidecar, save_npz_with_sidecar
 from ..params import HerdingParams
