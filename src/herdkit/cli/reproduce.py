@@ -22,8 +22,8 @@ def register(sub) -> None:
     p.add_argument("--only", metavar="NAMES", help="comma-separated figure names (default: all)")
     p.add_argument("--force", action="store_true", help="replace an existing non-empty --out folder")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--quick", dest="quality", action="store_const", const="quick", help="coarse settings (seconds; for tests)")
-    g.add_argument("--full", dest="quality", action="store_const", const="full", help="dense sampling and 401x401 basin grids")
+    g.add_argument("--quick", dest="quality", action="store_const", const="quick", help="coarse settings: about half a minute (tests, a first look)")
+    g.add_argument("--full", dest="quality", action="store_const", const="full", help="dense sampling, 401x401 basin grids and a 32-point kappa sweep (several minutes)")
     p.set_defaults(run=run, quality="default")
 
 

@@ -84,7 +84,7 @@ FIGURES: dict[str, FigureSpec] = {
             theory._fig_singh17,
             ("R = 2, k = 1, ω = 1 (the caption gives no values; these are the paper's ROA example of Section 5.4).",
              "Dotted: the optimised Lyapunov ellipse Ω_s (herdkit.roa.lyapunov.leader_ellipse), verified V̇ < 0 on "
-             "the whole ellipse; it covers 12 % of the exact basin (errata E14)."),
+             "the whole ellipse; it is a small part of the exact basin (errata E14; areas in Fig 12's numbers)."),
             public=fig_singh17,
         ),
         FigureSpec(
@@ -159,7 +159,7 @@ FIGURES: dict[str, FigureSpec] = {
             ("R = 2, k = 1, ω = 1 (Section 5.4). Ω_s: herdkit.roa.lyapunov.leader_ellipse; rotations: rotated(); "
              "the intersection over all θ is the disc of radius pi_roa_radius(Ω_s) (the pink circle of the paper).",
              "Green dashed: the exact PI-ROA from the saddle's stable manifold (herdkit.roa.manifold, errata E14), "
-             "almost five times larger."),
+             "much larger (both radii in the numbers below)."),
             public=roa.fig12,
         ),
     )

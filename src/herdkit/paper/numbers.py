@@ -263,7 +263,7 @@ def paper_numbers(quality: str = "default") -> list[PaperNumber]:
     out.append(_claim("lemma19.order", "Lemma 19 (label special_lem_threeroots)",
                       "R > r_s1 > R/sqrt 3 > r_s2 > 0 > r_s3 (R = 2, k = 1, omega = 2)", "R > r_s1 > R/sqrt 3 > r_s2 > 0 > r_s3",
                       all(a > b for a, b in zip(order, order[1:])), roots[1],
-                      source="herdkit.equilibria.circle_roots_trigonometric(HerdingParams(1, 2, 2))", figures=["cubic", "singh17"],
+                      source="herdkit.equilibria.circle_roots_trigonometric(HerdingParams(1, 2, 2))", figures=["cubic"],
                       reason="roots " + ", ".join(f"{x:.6f}" for x in roots) + "."))
 
     # ---- Theorem 23: the circle-law Jacobian and its eigenvalues (R = 2, omega = 2, k = 1)
@@ -273,7 +273,7 @@ def paper_numbers(quality: str = "default") -> list[PaperNumber]:
     out.append(_formula(
         "thm23.J21", "Theorem 23 proof (label thm:stability)", "Jacobian entry J(2,1) at (r_s2, psi_s2), R = 2, omega = 2, k = 1",
         "-k R^2 cos^2 psi / (R sin psi)^2", printed_21, float(st.jacobian[1, 0]),
-        source="herdkit.stability(HerdingParams(1, 2, 2), r_s2).jacobian[1, 0]", figures=["singh17"], errata="E3",
+        source="herdkit.stability(HerdingParams(1, 2, 2), r_s2).jacobian[1, 0]", figures=[], errata="E3",
         reason_if_differs="the correct entry is -k/(r_s R sin psi_s)^2 = -k/(R^4 cos^2 psi sin^2 psi), which the model's "
         "numeric Jacobian confirms (errata E3); the printed eigenvalues are nevertheless right.",
     ))
@@ -281,10 +281,10 @@ def paper_numbers(quality: str = "default") -> list[PaperNumber]:
     lam = st.eigenvalues
     out.append(_formula("thm23.eig_real", "Theorem 23, eq. special_eigen_value", "Re lambda at (r_s2, psi_s2), omega = 2",
                         "(-k +- sqrt(9k^2 - 4 omega^2 (R^2 - r^2)^3)) / (2 (R^2 - r^2)^(3/2))", float(lam_paper[0].real),
-                        float(lam[0].real), source="herdkit.stability(...).eigenvalues (of the model's Jacobian)", figures=["singh17"]))
+                        float(lam[0].real), source="herdkit.stability(...).eigenvalues (of the model's Jacobian)", figures=[]))
     out.append(_formula("thm23.eig_imag", "Theorem 23, eq. special_eigen_value", "Im lambda (absolute value) at (r_s2, psi_s2), omega = 2",
                         "same formula", abs(float(lam_paper[0].imag)), abs(float(lam[0].imag)),
-                        source="herdkit.stability(...).eigenvalues", figures=["singh17"]))
+                        source="herdkit.stability(...).eigenvalues", figures=[]))
 
     # ---- the example satisfies the paper's sufficient conditions
     cond = conditions(params(SPIRAL, 2.0), kappa)
