@@ -27,6 +27,7 @@ from .stability import Stability, TheoryReport, flock_jacobian, stability, theor
 from .design import Design, design_circle_rate, design_omega, omega_limit_table, simulated_pursuer_speed
 from .roa.basin import BasinResult, basin
 from .roa import circle_basin_boundary, kappa_sweep, leader_basin_boundary, leader_ellipse, pi_roa_radius
+from .sweep import SweepResult, parameter_sweep, run_basin
 
 __all__ = [
     "__version__",
@@ -64,6 +65,9 @@ __all__ = [
     "pi_roa_radius",
     "circle_basin_boundary",
     "leader_basin_boundary",
+    "parameter_sweep",
+    "SweepResult",
+    "run_basin",
     "dynamics",
     "frames",
 ]

@@ -16,7 +16,7 @@ from ._common import HerdkitParser
 
 __all__ = ["main", "COMMANDS"]
 
-COMMANDS = ("simulate", "equilibrium", "design", "basin", "roa", "reproduce")
+COMMANDS = ("simulate", "equilibrium", "design", "basin", "roa", "reproduce", "sweep")
 """Command modules, in the order ``herdkit --help`` lists them."""
 
 

@@ -1,0 +1,195 @@
+"""``herdkit sweep``: theory, basins and ellipses over a grid of (k, omega, R, k1, kappa), resumable, on Dask.
+
+Also home of the executor/store options shared with ``herdkit basin``
+(:func:`add_scale_arguments`, :func:`executor_from_args`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+from .._io import check_writable
+from ._common import emit_json, positive_int, positive_real, real
+
+PLOT_SUFFIXES = (".png", ".svg", ".pdf")
+GRID_HELP = "a value, a comma list (1,2,4) or START:STOP:N (N points, linspace)"
+DEFAULTS = {"k": "1", "omega": "2", "R": "2", "k1": "1", "kappa": "1"}
+
+
+def add_scale_arguments(parser: argparse.ArgumentParser, *, store_option: str = "--out") -> None:
+    """Where chunks run and where they are kept: --processes/--dask/--scheduler, STORE, --resume, --retries."""
+    g = parser.add_argument_group("scale out (chunks, executors, resume)")
+    g.add_argument("--processes", type=positive_int, default=None, metavar="N",
+                   help="run chunks on N local processes (with --dask local: the number of Dask workers)")
+    g.add_argument("--dask", choices=("local",), default=None,
+                   help="run chunks on Dask: 'local' starts a LocalCluster on 127.0.0.1")
+    g.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                   help="run chunks on the running Dask cluster at this address")
+    g.add_argument("--connect-timeout", type=positive_real, default=5.0, metavar="S",
+                   help="seconds to wait for --scheduler (default 5)")
+    if store_option != "--out":
+        g.add_argument(store_option, dest="store", type=Path, default=None, metavar="DIR",
+                       help="chunked result store (manifest.json + one .npz per finished chunk)")
+    g.add_argument("--resume", action="store_true",
+                   help="continue the store: compute only the chunks it does not hold yet (same parameters only)")
+    g.add_argument("--retries", type=int, default=2, metavar="N", help="extra attempts for a failed chunk (default 2)")
+
+
+def executor_from_args(args: argparse.Namespace):
+    """The executor the options ask for (serial by default); the caller closes it."""
+    from ..sweep import make_executor
+
+    if args.retries < 0:
+        raise ValueError(f"`--retries` must be zero or more, got {args.retries}.")
+    if args.dask and args.scheduler:
+        raise ValueError("give either `--dask local` (a new local cluster) or `--scheduler ADDRESS` (a running one), not both.")
+    if args.scheduler:
+        if args.processes:
+            raise ValueError("`--processes` sets the workers of a local cluster; a `--scheduler` cluster has its own.")
+        return make_executor("dask", scheduler=args.scheduler, connect_timeout=args.connect_timeout)
+    if args.dask:
+        return make_executor("dask", workers=args.processes)
+    if args.processes:
+        return make_executor("processes", workers=args.processes)
+    return make_executor("serial")
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "sweep",
+        help="parameter sweep: r*, R*, psi*, rate, conditions, basin fraction, ellipse area over a grid",
+        description=(
+            "Evaluate the theory (equilibrium r*, R*, psi*, convergence rate, which of the paper's conditions hold) "
+            "and optionally the basin fraction/area (compiled engine) and the Lyapunov ellipse area and PI-ROA "
+            "radius at every point of a grid over k, omega, R, k1 and kappa. Each of these takes " + GRID_HELP + ". "
+            "Writes a CSV table (and Parquet when pyarrow is installed) and heatmaps; with --out STORE every "
+            "finished chunk is saved, and --resume continues an interrupted sweep."
+        ),
+    )
+    g = p.add_argument_group("grid (each: " + GRID_HELP + ")")
+    for name, help_ in (("k", "repulsion strength"), ("omega", "pursuer angular velocity"),
+                        ("R", "initial pursuer radius"), ("k1", "spiral gain (0: circle law)"),
+                        ("kappa", "initial radius of the farthest evader (spiral law)")):
+        g.add_argument(f"--{name}", default=DEFAULTS[name], metavar="GRID", help=f"{help_} (default {DEFAULTS[name]})")
+    q = p.add_argument_group("what to compute")
+    q.add_argument("--basin-grid", type=positive_int, default=None, metavar="N",
+                   help="also the basin fraction and area on an N x N grid (follower set with the leader at (kappa, 0); "
+                        "the circle-law basin for k1 = 0)")
+    q.add_argument("--basin-extent", type=real, nargs=4, default=None, metavar=("XMIN", "XMAX", "YMIN", "YMAX"),
+                   help="region of the basin grid (default -R R -R R at each point)")
+    q.add_argument("--t-final", type=positive_real, default=100.0, help="basin: longest integration (default 100)")
+    q.add_argument("--rtol", type=positive_real, default=1e-8, help="basin: relative tolerance (default 1e-8)")
+    q.add_argument("--atol", type=positive_real, default=1e-10, help="basin: absolute tolerance (default 1e-10)")
+    q.add_argument("--ellipse", action="store_true", help="also the optimised Lyapunov ellipse area and PI-ROA radius")
+    q.add_argument("--chunk-size", type=positive_int, default=None, metavar="M",
+                   help="points per chunk (default 1 with --basin-grid/--ellipse, else 64)")
+    o = p.add_argument_group("output")
+    o.add_argument("--out", type=Path, default=None, metavar="STORE",
+                   help="chunked result store (a folder: manifest.json + one .npz per finished chunk); "
+                        "the table goes to STORE/sweep.csv unless --table is given")
+    o.add_argument("--table", type=Path, default=None, metavar="F.csv",
+                   help="write the table here (and F.parquet beside it when pyarrow is installed)")
+    o.add_argument("--plot", type=Path, default=None, metavar="DIR|F.png",
+                   help="heatmaps (2-D sweep) or curves (1-D): one figure F.png/.svg/.pdf, or a folder of PNGs")
+    o.add_argument("--json", action="store_true", help="print one JSON object (rows and run report) on stdout")
+    o.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_scale_arguments(p)
+    p.set_defaults(run=run)
+
+
+def _print_table(res, out) -> None:
+    cols = [c for c in ("k", "omega", "R", "k1", "kappa", "r_star", "R_star", "psi_star", "rate", "conditions_hold",
+                        "basin_fraction", "basin_area", "ellipse_area", "pi_roa_radius") if c in res.columns]
+    cols = [c for c in cols if c not in ("k", "omega", "R", "k1", "kappa") or c in res.swept]
+    rows = res.rows()
+    out.write("  " + "  ".join(f"{c:>12}" for c in cols) + "\n")
+    shown = rows if len(rows) <= 40 else rows[:20]
+    for r in shown:
+        cells = []
+        for c in cols:
+            v = r[c]
+            cells.append(f"{str(v):>12}" if isinstance(v, bool) else f"{v:>12.6g}")
+        out.write("  " + "  ".join(cells) + ("  " + r["note"] if r["note"] else "") + "\n")
+    if len(shown) < len(rows):
+        out.write(f"  ... {len(rows) - len(shown)} more rows in the table file\n")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..sweep import SweepError, parameter_sweep, sweep_job
+    from ..sweep._params import AXES, parse_grid
+    from ..sweep._plots import check_plottable
+
+    axes = {}
+    for name in AXES:
+        axes[name] = parse_grid(getattr(args, name), f"--{name}")
+    if all(v == 0.0 for v in axes["k1"]) and args.kappa == DEFAULTS["kappa"]:
+        axes["kappa"] = None  # circle law only: kappa plays no role
+    options = dict(basin_grid=args.basin_grid, basin_extent=args.basin_extent, t_final=args.t_final, rtol=args.rtol,
+                   atol=args.atol, ellipse=args.ellipse, chunk_size=args.chunk_size)
+    # validate everything before any work (and before a store or cluster exists)
+    job, _ = sweep_job(*(axes[a] for a in AXES), **options)
+    swept = [a for a in AXES if axes[a] is not None and len(axes[a]) > 1]
+    if args.plot is not None:
+        check_plottable(swept)
+        if args.plot.suffix.lower() in PLOT_SUFFIXES:
+            check_writable(args.plot, argument="--plot", suffixes=PLOT_SUFFIXES)
+        elif args.plot.exists() and not args.plot.is_dir():
+            raise ValueError(f"`--plot` {str(args.plot)!r} is a file; give F.png/.svg/.pdf or a folder.")
+    table = args.table
+    if table is None and args.out is not None:
+        table = args.out / "sweep.csv"
+    elif table is not None:
+        check_writable(table, argument="--table", suffixes=(".csv",))
+    if args.resume and args.out is None:
+        raise ValueError("`--resume` needs `--out STORE` (the store to continue).")
+
+    if args.out is not None:  # refuse a store from another sweep before starting a cluster
+        from ..sweep import ChunkStore
+
+        ChunkStore.open(args.out, kind=job.kind, spec=job.spec, layout=job.layout, n_chunks=len(job.items),
+                        resume=args.resume, argument="--out")
+    executor = executor_from_args(args)
+    try:
+        res = parameter_sweep(*(axes[a] for a in AXES), **options, store=args.out, resume=True,
+                              executor=executor, retries=args.retries, progress=not args.no_progress)
+    except SweepError as exc:
+        print(f"herdkit sweep: error: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        executor.close()
+    written = []
+    if table is not None:
+        written.append(res.to_csv(table))
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            pass
+        else:
+            written.append(res.to_parquet(table.with_suffix(".parquet")))
+    if args.plot is not None:
+        from ..sweep._plots import save_sweep_plots
+
+        written.extend(save_sweep_plots(res, args.plot))
+    run_info = res.info["run"]
+    if args.json:
+        emit_json({"swept": res.swept, "shape": [len(res.axes[a]) for a in AXES], "run": run_info,
+                   "files": [str(p) for p in written],
+                   "rows": [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()}
+                            for r in res.rows()]})
+        return 0
+    w = sys.stdout.write
+    w(f"herdkit sweep: {len(res)} points over {', '.join(res.swept) or 'a single point'} "
+      f"on {run_info['executor']}\n")
+    _print_table(res, sys.stdout)
+    w(f"  chunks: {run_info['computed']} computed, {run_info['reused']} reused"
+      + (f" from {run_info['store']}" if run_info["store"] else "")
+      + (f", {len(run_info['retried'])} failed attempt(s) retried" if run_info["retried"] else "")
+      + f"; {run_info['seconds']:.3g} s\n")
+    for r in run_info["retried"]:
+        w(f"  retried chunk {r['chunk']} after attempt {r['attempt']}: {r['error']}\n")
+    for p in written:
+        w(f"  wrote {p}\n")
+    return 0

@@ -1,0 +1,246 @@
+"""Basin maps cut into tiles: the same labels as :func:`herdkit.basin`, on any executor, resumable.
+
+The N×N grid of cell centres is computed once for the whole map (``cell_centres``)
+and cut into T×T tiles; a tile labels its slice of those very points, so every cell
+has exactly the coordinates it has in the one-shot map. Everything a label depends on
+besides its own point — the leader table, the targets, the followers' escape radius
+(10·max(R, κ, max over the *whole* grid of r)) — is computed once by the client and
+shared, so each trajectory is the same computation as in :func:`herdkit.basin`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from ..params import HerdingParams
+from ._run import ChunkJob, maybe_inject_failure, run_chunks
+
+__all__ = ["run_basin", "basin_job", "DEFAULT_TILE"]
+
+DEFAULT_TILE = 128
+"""Cells per tile side: 16 384 trajectories per chunk."""
+
+_ARRAYS = ("labels", "times", "status", "n_steps", "n_rhs")
+
+
+@dataclass
+class _BasinContext:
+    params: HerdingParams
+    case: str
+    x: np.ndarray
+    y: np.ndarray
+    common: dict
+    table: Any = None
+    guesses: Any = None
+    escape_radius: float | None = None
+
+
+def _label(ctx: _BasinContext, pts: np.ndarray, threads: int | None):
+    from ..engine import labels as L
+
+    common = dict(ctx.common, workers=threads)
+    if ctx.case == "circle":
+        return L.label_circle(ctx.params, pts, targets=ctx.guesses, **common)
+    if ctx.case == "farthest":
+        return L.label_leaders(ctx.params, pts, **common)
+    return L.label_followers(ctx.params, ctx.table, pts, targets=ctx.guesses, escape_radius=ctx.escape_radius, **common)
+
+
+def _basin_tile(ctx: _BasinContext, item: dict, threads: int | None) -> dict:
+    maybe_inject_failure(item["index"])
+    i0, i1, j0, j1 = item["rows"][0], item["rows"][1], item["cols"][0], item["cols"][1]
+    X, Y = np.meshgrid(ctx.x[j0:j1], ctx.y[i0:i1])
+    pts = np.stack([X.ravel(), Y.ravel()], axis=-1)
+    res = _label(ctx, pts, threads)
+    shape = (i1 - i0, j1 - j0)
+    return {name: getattr(res, name).reshape(shape) for name in _ARRAYS}
+
+
+def _check_tile(tile: Any) -> int:
+    if isinstance(tile, bool) or not isinstance(tile, (int, np.integer)) or tile < 1:
+        raise ValueError(f"`tile` must be a positive integer (cells per tile side), got {tile!r}.")
+    return int(tile)
+
+
+def basin_job(
+    params: HerdingParams,
+    case: str = "follower",
+    *,
+    kappa: float | None = None,
+    psi0: float = 0.0,
+    grid: int = 201,
+    extent: tuple[float, float, float, float] | None = None,
+    t_final: float = 100.0,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    settle_tol: float | None = None,
+    collision_distance: float | None = None,
+    tile: int = DEFAULT_TILE,
+) -> tuple[ChunkJob, dict]:
+    """Validate like :func:`herdkit.basin`, prepare the shared context and cut the grid into tiles.
+
+    Returns the job and what :func:`run_basin` needs to assemble a BasinResult.
+    """
+    from ..roa.basin import CASES, _finite, _targets_circle, _targets_follower, cell_centres, check_extent, check_grid
+
+    if not isinstance(params, HerdingParams):
+        raise TypeError(f"`params` must be a HerdingParams, got {type(params).__name__}.")
+    if case not in CASES:
+        raise ValueError(f"`case` must be one of {', '.join(CASES)}, got {case!r}.")
+    n = check_grid(grid)
+    tile = _check_tile(tile)
+    ext = check_extent((-params.R, params.R, -params.R, params.R) if extent is None else extent)
+    t_final = _finite("t_final", t_final)
+    if t_final <= 0:
+        raise ValueError(f"`t_final` must be positive, got {t_final:g}.")
+    for name, val in (("rtol", rtol), ("atol", atol)):
+        if _finite(name, val) <= 0:
+            raise ValueError(f"`{name}` must be positive, got {val:g}.")
+    if case == "follower":
+        if kappa is None:
+            raise ValueError("the follower case needs the leader's start: give `kappa` (its radius κ > 0) and `psi0`.")
+        kappa = _finite("kappa", kappa)
+        if kappa <= 0:
+            raise ValueError(f"`kappa` must be positive (the leader's initial radius), got {kappa:g}.")
+        psi0 = _finite("psi0", psi0)
+    else:
+        if kappa is not None:
+            raise ValueError(f"`kappa` only applies to the follower case; in the {case} case "
+                             + ("each point's own radius is κ." if case == "farthest" else "κ plays no role."))
+        kappa, psi0 = None, None
+    if case == "circle" and not params.is_circle_law:
+        raise ValueError(f"the circle case is the circle law: give k1 = 0 (got k1 = {params.k1:g}).")
+    if case != "circle" and params.is_circle_law:
+        raise ValueError(f"the {case} case needs the spiral law (k1 > 0); for k1 = 0 use case 'circle'.")
+
+    from ..engine import labels as L
+    from ..engine.batch import leader_table
+
+    x, y = cell_centres(ext, n)
+    tol = 1e-3 * params.R if settle_tol is None else _finite("settle_tol", settle_tol)
+    common = dict(t_final=t_final, rtol=float(rtol), atol=float(atol), settle_tol=tol,
+                  collision_distance=collision_distance)
+    ctx = _BasinContext(params, case, x, y, common)
+    info: dict[str, Any] = {"settle_tol": tol}
+    probe = np.array([[x[0], y[0]]])
+    if case == "circle":
+        ctx.guesses = _targets_circle(params)
+        targets = L.label_circle(params, probe, targets=ctx.guesses, **common).targets
+        stable = [j for j, t in enumerate(targets) if t.stable]
+        basin_label = stable[0] if stable else -1
+        eq_dicts = [t.to_dict() for t in targets]
+    elif case == "farthest":
+        basin_label = 0
+        eq_dicts = [{"name": "R_E", "description": "the certified stable equilibrium of each point's own kappa"}]
+    else:
+        leader = (kappa * math.cos(psi0), kappa * math.sin(psi0))
+        table = leader_table(params, leader, t_final, kappa=kappa, settle_tol=tol, collision_distance=collision_distance)
+        info.update(leader_settle_time=table.settle_time if table.settled else None,
+                    leader_status=int(table.status), leader_table_dt=table.dt)
+        if table.settled:
+            guesses, r_leader = _targets_follower(params, kappa, table)
+        else:
+            guesses, r_leader = [], math.nan
+        # herdkit.basin's default escape radius is 10·max(R, κ, max r over its points): use the whole grid's
+        X, Y = np.meshgrid(x, y)
+        r_grid = float(np.max(np.hypot(X, Y)))
+        ctx.table, ctx.guesses, ctx.escape_radius = table, guesses, 10.0 * max(params.R, table.kappa, r_grid)
+        targets = L.label_followers(params, table, probe, targets=guesses, escape_radius=ctx.escape_radius,
+                                    **common).targets
+        basin_label = -1
+        for j, t in enumerate(targets):
+            if t.stable and abs(t.r - r_leader) <= 1e-6 * max(1.0, r_leader):
+                basin_label = j
+        eq_dicts = [t.to_dict() for t in targets]
+
+    items = []
+    for a in range(0, n, tile):
+        for b in range(0, n, tile):
+            items.append({"index": len(items), "rows": [a, min(n, a + tile)], "cols": [b, min(n, b + tile)]})
+    spec = {"params": params.to_dict(), "case": case, "kappa": kappa, "psi0": psi0, "grid": n, "extent": list(ext),
+            "t_final": t_final, "rtol": float(rtol), "atol": float(atol), "settle_tol": tol,
+            "collision_distance": collision_distance}
+    layout = {"tile": tile, "n_tiles": len(items), "order": "row-major tiles of rows x cols"}
+    job = ChunkJob(kind="basin", spec=spec, layout=layout, items=items, task=_basin_tile, context=ctx,
+                   weights=[(it["rows"][1] - it["rows"][0]) * (it["cols"][1] - it["cols"][0]) for it in items],
+                   unit="traj")
+    extra = {"n": n, "ext": ext, "x": x, "y": y, "kappa": kappa, "psi0": psi0, "basin_label": basin_label,
+             "eq_dicts": eq_dicts, "info": info, "t_final": t_final}
+    return job, extra
+
+
+def run_basin(
+    params: HerdingParams,
+    case: str = "follower",
+    *,
+    kappa: float | None = None,
+    psi0: float = 0.0,
+    grid: int = 201,
+    extent: tuple[float, float, float, float] | None = None,
+    t_final: float = 100.0,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    settle_tol: float | None = None,
+    collision_distance: float | None = None,
+    tile: int = DEFAULT_TILE,
+    store=None,
+    resume: bool = False,
+    executor="serial",
+    retries: int = 2,
+    progress: bool | Callable[[int], None] | None = None,
+):
+    """:func:`herdkit.basin` in tiles, on any executor, optionally into a resumable store.
+
+    The labels, times, status and work counters equal ``herdkit.basin`` with the same
+    arguments, whichever executor runs the tiles and however many runs it took.
+
+    Parameters
+    ----------
+    params, case, kappa, psi0, grid, extent, t_final, rtol, atol, settle_tol, collision_distance
+        As for :func:`herdkit.basin`.
+    tile : int
+        Cells per tile side (a chunk is a tile of at most tile × tile trajectories).
+    store : path, optional
+        Folder of the chunked store (``manifest.json`` + one ``.npz`` per finished tile).
+    resume : bool
+        Continue the store: only the missing tiles are computed. Refused (ValueError,
+        store untouched) if the store was made with other arguments.
+    executor : {"serial", "processes", "dask"} or Executor
+        See :func:`herdkit.sweep.make_executor` (an Executor instance is not closed).
+    retries : int
+        Extra attempts for a failed tile (each is reported in ``info["run"]``).
+    progress : bool or callable
+        True: a tqdm bar on stderr; a callable is called with trajectories finished.
+
+    Returns
+    -------
+    BasinResult
+        ``info["run"]`` reports the tiles computed and reused, the retries and the executor.
+    """
+    from ..roa.basin import BasinResult
+
+    t0 = time.perf_counter()
+    job, extra = basin_job(params, case, kappa=kappa, psi0=psi0, grid=grid, extent=extent, t_final=t_final,
+                           rtol=rtol, atol=atol, settle_tol=settle_tol, collision_distance=collision_distance,
+                           tile=tile)
+    chunks, report = run_chunks(job, store=store, resume=resume, executor=executor, retries=retries,
+                                progress=progress, desc=f"herdkit basin ({case})")
+    n = extra["n"]
+    dtypes = {name: chunks[0][name].dtype for name in _ARRAYS}
+    full = {name: np.empty((n, n), dtype=dtypes[name]) for name in _ARRAYS}
+    for item, arrays in zip(job.items, chunks):
+        (i0, i1), (j0, j1) = item["rows"], item["cols"]
+        for name in _ARRAYS:
+            full[name][i0:i1, j0:j1] = arrays[name]
+    info = dict(extra["info"], executor=report.executor, tile=job.layout["tile"], run=report.to_dict())
+    return BasinResult(
+        case=case, params=params, kappa=extra["kappa"], psi0=extra["psi0"], extent=extra["ext"], x=extra["x"],
+        y=extra["y"], **full, equilibria=extra["eq_dicts"], basin_label=extra["basin_label"],
+        t_final=extra["t_final"], rtol=float(rtol), atol=float(atol), seconds=time.perf_counter() - t0, info=info,
+    )
+

@@ -1,0 +1,385 @@
+"""Parameter sweeps: theory (and optionally basins and Lyapunov ellipses) over a grid of (k, ω, R, k1, κ).
+
+Every grid point is one independent evaluation; points are grouped into chunks that
+run on any executor and go into a resumable store like basin tiles do.
+
+Per point (columns of :class:`SweepResult`):
+
+``r_star, R_star, psi_star``
+    The equilibrium reported: the smallest stable one of the farthest evader's system
+    (the common equilibrium of Theorem 13; r_s2 for the circle law), else the smallest.
+``kind, rate, follower_rate, flock_rate``
+    :func:`herdkit.stability.stability` of it: −max Re λ is the convergence rate.
+``n_equilibria``, ``spiral_gain``, ``kappa_bound``, ``circle_existence``, ``conditions_hold``
+    How many equilibria; which of the paper's conditions hold (``conditions_hold``:
+    all that apply to the law).
+``basin_fraction, basin_area, basin_undecided`` (``basin_grid``)
+    :func:`herdkit.basin` on an N×N grid: the follower set S^i(κ, 0) (leader at (κ, 0))
+    for the spiral law, the circle-law basin for k1 = 0; ``basin_undecided`` is the
+    share of undecided cells.
+``ellipse_area, ellipse_verified, pi_roa_radius`` (``ellipse``)
+    :func:`herdkit.roa.leader_ellipse` and :func:`herdkit.roa.pi_roa_radius`.
+``note``
+    Why values are NaN at this point (e.g. no stable equilibrium), else empty.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from ..params import HerdingParams
+from ._run import ChunkJob, maybe_inject_failure, run_chunks
+
+__all__ = ["AXES", "parse_grid", "parameter_sweep", "SweepResult", "sweep_job"]
+
+AXES = ("k", "omega", "R", "k1", "kappa")
+"""Parameters a sweep can vary, in the order of the result's axes (the last varies fastest)."""
+
+_NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+_RANGE = re.compile(rf"^\s*({_NUM})\s*:\s*({_NUM})\s*:\s*(\d+)\s*$")
+_LIST = re.compile(rf"^\s*{_NUM}\s*(?:,\s*{_NUM}\s*)*$")
+
+THEORY_COLUMNS = ("n_equilibria", "r_star", "R_star", "psi_star", "kind", "rate", "follower_rate", "flock_rate",
+                  "spiral_gain", "kappa_bound", "circle_existence", "conditions_hold")
+BASIN_COLUMNS = ("basin_fraction", "basin_area", "basin_undecided")
+ELLIPSE_COLUMNS = ("ellipse_area", "ellipse_verified", "pi_roa_radius")
+STRING_COLUMNS = ("kind", "note")
+BOOL_COLUMNS = ("spiral_gain", "kappa_bound", "circle_existence", "conditions_hold", "ellipse_verified")
+
+
+def parse_grid(text: str, name: str = "value") -> np.ndarray:
+    """``"2"`` → [2]; ``"1,2,4"`` → [1, 2, 4]; ``"1:5:9"`` → linspace(1, 5, 9).
+
+    Raises ValueError (one sentence naming ``name``) for anything else.
+    """
+    if not isinstance(text, str):
+        raise TypeError(f"`{name}` must be a string like 1:5:9 or 1,2,4, got {type(text).__name__}.")
+    m = _RANGE.match(text)
+    if m:
+        a, b, n = float(m.group(1)), float(m.group(2)), int(m.group(3))
+        if n < 1 or (n == 1 and a != b):
+            raise ValueError(f"`{name}` {text!r}: START:STOP:N needs N ≥ 2 points (or N = 1 with START = STOP).")
+        if not (math.isfinite(a) and math.isfinite(b)):
+            raise ValueError(f"`{name}` {text!r}: START and STOP must be finite.")
+        return np.linspace(a, b, n)
+    if _LIST.match(text):
+        vals = np.array([float(v) for v in text.split(",")])
+        if not np.all(np.isfinite(vals)):
+            raise ValueError(f"`{name}` {text!r}: every value must be finite.")
+        return vals
+    raise ValueError(
+        f"`{name}` must be a number, a comma list such as 1,2,4 or a range START:STOP:N such as 1:5:9, got {text!r}."
+    )
+
+
+def _axis(name: str, value: Any) -> np.ndarray | None:
+    if value is None:
+        return None
+    if isinstance(value, str):
+        arr = parse_grid(value, name)
+    else:
+        arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.ndim != 1 or arr.size == 0:
+        raise ValueError(f"`{name}` must be a number or a non-empty 1-D sequence of numbers.")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"every value of `{name}` must be finite.")
+    return arr
+
+
+# --------------------------------------------------------------------------- one point
+
+
+def evaluate_point(params: HerdingParams, kappa: float | None, opts: dict, threads: int | None = None) -> dict:
+    """All columns at one parameter point (NaN plus a note where a quantity does not exist)."""
+    from ..equilibria import conditions, equilibria
+    from ..stability import stability
+
+    nan = math.nan
+    out: dict[str, Any] = {c: nan for c in THEORY_COLUMNS}
+    out.update(kind="", note="")
+    notes = []
+    kap = None if params.is_circle_law else kappa
+    conds = conditions(params, kap)
+    for name in ("spiral_gain", "kappa_bound", "circle_existence"):
+        out[name] = bool(conds[name].holds)
+    out["conditions_hold"] = all(c.holds for c in conds.values() if c.applies)
+    eqs = equilibria(params, kap)
+    out["n_equilibria"] = len(eqs)
+    chosen = None
+    if eqs:
+        stabs = [stability(params, e) for e in eqs]
+        stable = [i for i, s in enumerate(stabs) if s.kind == "stable"]
+        i = stable[0] if stable else 0
+        chosen, st = eqs[i], stabs[i]
+        out.update(r_star=chosen.r, R_star=chosen.pursuer_radius, psi_star=chosen.psi, kind=st.kind, rate=st.rate,
+                   follower_rate=st.follower_rate, flock_rate=st.flock_rate)
+        if not stable:
+            notes.append("no stable equilibrium")
+    else:
+        notes.append("no equilibrium")
+    if opts.get("basin_grid"):
+        from ..roa.basin import basin
+
+        for c in BASIN_COLUMNS:
+            out[c] = nan
+        extent = opts.get("basin_extent") or (-params.R, params.R, -params.R, params.R)
+        case = "circle" if params.is_circle_law else "follower"
+        try:
+            res = basin(params, case, kappa=kap, psi0=0.0, grid=int(opts["basin_grid"]), extent=tuple(extent),
+                        t_final=opts["t_final"], rtol=opts["rtol"], atol=opts["atol"], workers=threads)
+        except ValueError as exc:
+            notes.append(f"basin: {exc}")
+        else:
+            out.update(basin_fraction=res.fraction, basin_area=res.area,
+                       basin_undecided=float(np.mean(res.labels == -1)))
+    if opts.get("ellipse"):
+        from ..roa.lyapunov import leader_ellipse, pi_roa_radius
+
+        out.update(ellipse_area=nan, ellipse_verified=False, pi_roa_radius=nan)
+        try:
+            ell = leader_ellipse(params, kap)
+        except ValueError as exc:
+            notes.append(f"ellipse: {exc}")
+        else:
+            out.update(ellipse_area=float(ell.area), ellipse_verified=bool(ell.verified),
+                       pi_roa_radius=float(pi_roa_radius(ell)))
+    out["note"] = "; ".join(notes)
+    return out
+
+
+def _sweep_chunk(ctx: dict, item: dict, threads: int | None) -> dict:
+    maybe_inject_failure(item["index"])
+    rows = [evaluate_point(HerdingParams(*p[:4]), None if math.isnan(p[4]) else p[4], ctx["opts"], threads)
+            for p in ctx["points"][item["start"]:item["stop"]]]
+    return {c: np.array([r[c] for r in rows]) for c in ctx["columns"]}
+
+
+# --------------------------------------------------------------------------- result
+
+
+@dataclass
+class SweepResult:
+    """A parameter sweep's table.
+
+    Attributes
+    ----------
+    axes : dict of str to ndarray
+        The values of k, omega, R, k1, kappa (one value when fixed; kappa is [nan] when
+        not given, for circle-law sweeps).
+    columns : dict of str to ndarray
+        One entry per grid point, C order over ``axes`` (kappa fastest): the parameters
+        and the computed columns (see the module docstring).
+    info : dict
+        Options, timings and the run report (chunks computed / reused / retried).
+    """
+
+    axes: dict
+    columns: dict
+    info: dict = field(default_factory=dict)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(self.axes[a].size for a in AXES)
+
+    @property
+    def swept(self) -> list[str]:
+        """The axes with more than one value."""
+        return [a for a in AXES if self.axes[a].size > 1]
+
+    def __len__(self) -> int:
+        return int(np.prod(self.shape))
+
+    def grid(self, column: str) -> np.ndarray:
+        """``column`` as an array over the swept axes (shape = their lengths, in AXES order)."""
+        if column not in self.columns:
+            raise KeyError(f"no column {column!r}; the columns are {', '.join(self.columns)}.")
+        return self.columns[column].reshape(self.shape).squeeze(
+            axis=tuple(i for i, a in enumerate(AXES) if self.axes[a].size == 1))
+
+    def rows(self) -> list[dict]:
+        names = list(self.columns)
+        return [{c: self.columns[c][i].item() for c in names} for i in range(len(self))]
+
+    def to_csv(self, path: str | os.PathLike) -> Path:
+        """Write the table (header + one row per point, full float precision) atomically."""
+        from .._io import atomic_write
+        import io
+
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        names = list(self.columns)
+        w.writerow(names)
+        for row in self.rows():
+            w.writerow([repr(v) if isinstance(v, float) else v for v in (row[c] for c in names)])
+        p = Path(path)
+        atomic_write(p, lambda fh: fh.write(buf.getvalue().encode()))
+        return p
+
+    def to_parquet(self, path: str | os.PathLike) -> Path:
+        """Write the table as Parquet (needs pyarrow)."""
+        try:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+        except ImportError:
+            raise ValueError("writing Parquet needs pyarrow; install it with `pip install pyarrow`.") from None
+        from .._io import atomic_write
+
+        table = pa.table({c: self.columns[c] for c in self.columns})
+        p = Path(path)
+        atomic_write(p, lambda fh: pq.write_table(table, fh))
+        return p
+
+    def plot(self, columns: Sequence[str] | None = None, **kwargs):
+        """Heatmaps (2-D sweeps) or curves (1-D) of ``columns``; see :mod:`herdkit.sweep._plots`."""
+        from ._plots import plot_sweep
+
+        return plot_sweep(self, columns, **kwargs)
+
+    def numeric_columns(self) -> list[str]:
+        skip = set(AXES) | set(STRING_COLUMNS) | {"n_equilibria"}
+        return [c for c in self.columns if c not in skip]
+
+
+# --------------------------------------------------------------------------- driver
+
+
+def sweep_job(
+    k: Any = 1.0,
+    omega: Any = 2.0,
+    R: Any = 2.0,
+    k1: Any = 1.0,
+    kappa: Any = 1.0,
+    *,
+    basin_grid: int | None = None,
+    basin_extent: Sequence[float] | None = None,
+    t_final: float = 100.0,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    ellipse: bool = False,
+    chunk_size: int | None = None,
+) -> tuple[ChunkJob, dict]:
+    """Validate every point, cut the grid into chunks; returns the job and the axes."""
+    axes = {}
+    for name, value in zip(AXES, (k, omega, R, k1, kappa)):
+        arr = _axis(name, value)
+        axes[name] = np.array([math.nan]) if arr is None else arr
+        if arr is None and name != "kappa":
+            raise ValueError(f"`{name}` is required (a number or a grid).")
+    mesh = np.meshgrid(*(axes[a] for a in AXES), indexing="ij")
+    points = np.stack([m.ravel() for m in mesh], axis=-1)
+    for p in points:
+        try:
+            params = HerdingParams(*p[:4])
+        except (ValueError, TypeError) as exc:
+            raise ValueError(f"the grid point k={p[0]:g}, omega={p[1]:g}, R={p[2]:g}, k1={p[3]:g} is invalid: {exc}") from None
+        if not params.is_circle_law:
+            if math.isnan(p[4]):
+                raise ValueError("the spiral law (k1 > 0) needs `kappa` (the farthest evader's initial radius).")
+            if p[4] <= 0:
+                raise ValueError(f"`kappa` must be positive (the farthest evader's initial radius), got {p[4]:g}.")
+    if basin_grid is not None:
+        from ..roa.basin import check_extent, check_grid
+
+        basin_grid = check_grid(basin_grid)
+        if basin_extent is not None:
+            basin_extent = list(check_extent(basin_extent))
+    elif basin_extent is not None:
+        raise ValueError("`basin_extent` needs `basin_grid` (the basin is computed only with a grid).")
+    for name, val in (("t_final", t_final), ("rtol", rtol), ("atol", atol)):
+        if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val) or val <= 0:
+            raise ValueError(f"`{name}` must be a positive number, got {val!r}.")
+    if chunk_size is None:
+        chunk_size = 1 if (basin_grid or ellipse) else 64
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
+        raise ValueError(f"`chunk_size` must be a positive integer (points per chunk), got {chunk_size!r}.")
+    opts = {"basin_grid": basin_grid, "basin_extent": basin_extent, "t_final": float(t_final), "rtol": float(rtol),
+            "atol": float(atol), "ellipse": bool(ellipse)}
+    columns = list(THEORY_COLUMNS) + (list(BASIN_COLUMNS) if basin_grid else []) + (
+        list(ELLIPSE_COLUMNS) if ellipse else []) + ["note"]
+    n = points.shape[0]
+    items = [{"index": i, "start": a, "stop": min(n, a + chunk_size)} for i, a in enumerate(range(0, n, chunk_size))]
+    spec = {"axes": {a: [None if math.isnan(v) else float(v) for v in axes[a]] for a in AXES}, "options": opts}
+    layout = {"chunk_size": int(chunk_size), "n_points": int(n), "order": "C order over k, omega, R, k1, kappa"}
+    job = ChunkJob(kind="sweep", spec=spec, layout=layout, items=items, task=_sweep_chunk,
+                   context={"points": points, "opts": opts, "columns": columns},
+                   weights=[it["stop"] - it["start"] for it in items], unit="point")
+    return job, {"axes": axes, "points": points, "opts": opts, "columns": columns}
+
+
+def parameter_sweep(
+    k: Any = 1.0,
+    omega: Any = 2.0,
+    R: Any = 2.0,
+    k1: Any = 1.0,
+    kappa: Any = 1.0,
+    *,
+    basin_grid: int | None = None,
+    basin_extent: Sequence[float] | None = None,
+    t_final: float = 100.0,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    ellipse: bool = False,
+    chunk_size: int | None = None,
+    store=None,
+    resume: bool = False,
+    executor="serial",
+    retries: int = 2,
+    progress: bool | Callable[[int], None] | None = None,
+) -> SweepResult:
+    """Equilibria, stability and conditions (and optionally basins, ellipses) over a parameter grid.
+
+    Parameters
+    ----------
+    k, omega, R, k1, kappa : float, sequence, or str
+        A value, a sequence of values, or a grid spec (``"1:5:9"``, ``"1,2,4"``; see
+        :func:`parse_grid`). The grid is their Cartesian product. ``kappa`` may be None
+        for circle-law sweeps (k1 = 0 everywhere).
+    basin_grid : int, optional
+        Also compute basin fraction and area on an N×N grid (engine) at every point.
+    basin_extent : (xmin, xmax, ymin, ymax), optional
+        Region of the basin grid (default (−R, R)² of each point).
+    t_final, rtol, atol : float
+        Basin options (as for :func:`herdkit.basin`).
+    ellipse : bool
+        Also compute the optimised Lyapunov ellipse's area and the PI-ROA radius.
+    chunk_size : int, optional
+        Points per chunk (default 1 with basins or ellipses, else 64).
+    store, resume, executor, retries, progress
+        As for :func:`herdkit.sweep.run_basin`.
+
+    Returns
+    -------
+    SweepResult
+
+    Examples
+    --------
+    >>> from herdkit.sweep import parameter_sweep
+    >>> res = parameter_sweep(omega="1:3:3", R=2.0, k1=1.0, kappa=1.0)
+    >>> res.swept, [round(r, 4) for r in res.columns["r_star"]]
+    (['omega'], [0.645, 0.4458, 0.3464])
+    """
+    t0 = time.perf_counter()
+    job, extra = sweep_job(k, omega, R, k1, kappa, basin_grid=basin_grid, basin_extent=basin_extent, t_final=t_final,
+                           rtol=rtol, atol=atol, ellipse=ellipse, chunk_size=chunk_size)
+    chunks, report = run_chunks(job, store=store, resume=resume, executor=executor, retries=retries,
+                                progress=progress, desc="herdkit sweep")
+    points = extra["points"]
+    columns: dict[str, np.ndarray] = {a: points[:, i].copy() for i, a in enumerate(AXES)}
+    for c in extra["columns"]:
+        columns[c] = np.concatenate([ch[c] for ch in chunks])
+    for c in BOOL_COLUMNS:
+        if c in columns:
+            columns[c] = columns[c].astype(bool)
+    columns["n_equilibria"] = columns["n_equilibria"].astype(np.int64)
+    info = {"options": extra["opts"], "run": report.to_dict(), "seconds": time.perf_counter() - t0,
+            "executor": report.executor}
+    return SweepResult(axes=extra["axes"], columns=columns, info=info)

@@ -1,0 +1,219 @@
+"""The driver: run a job's chunks on an executor, retry failures, keep the store, show progress."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from ._executors import Executor, make_executor
+from ._store import ChunkStore
+
+__all__ = ["ChunkJob", "RunReport", "SweepError", "run_chunks", "TEST_HOOK_ENV"]
+
+TEST_HOOK_ENV = "HERDKIT_SWEEP_TEST_HOOK"
+"""Fault injection for the tests (JSON): ``{"fail_once": [i, ...], "marker_dir": DIR}`` makes the
+task of chunk i raise once (a marker file remembers it across processes), ``{"fail_always": [i]}``
+on every attempt;
+``{"interrupt_after": k}`` raises KeyboardInterrupt in the client after k chunks were computed."""
+
+
+class SweepError(RuntimeError):
+    """Chunks failed on every attempt; the finished ones are in the store."""
+
+
+@dataclass
+class ChunkJob:
+    """A list of independent chunks and how to compute one.
+
+    Attributes
+    ----------
+    kind : str
+        ``"basin"`` or ``"sweep"``; a store holds one kind.
+    spec : dict
+        Everything the results depend on (JSON); hashed into the store's manifest.
+    layout : dict
+        How the job is cut into chunks (JSON); part of the hash too.
+    items : list
+        One picklable descriptor per chunk, in chunk-index order.
+    task : callable
+        ``task(context, item, threads) -> dict of arrays``, a module-level function.
+    context : object
+        Shared by all chunks, sent once to each worker.
+    weights : list of int
+        Progress units per chunk (trajectories, parameter points).
+    unit : str
+        Name of a progress unit.
+    """
+
+    kind: str
+    spec: dict
+    layout: dict
+    items: list
+    task: Callable[[Any, Any, int | None], dict]
+    context: Any
+    weights: list = field(default_factory=list)
+    unit: str = "chunk"
+
+
+@dataclass
+class RunReport:
+    """What a run did: chunks computed now, reused from the store, retried."""
+
+    n_chunks: int
+    computed: list = field(default_factory=list)
+    reused: list = field(default_factory=list)
+    retried: list = field(default_factory=list)
+    """(chunk index, attempt, error) for every failed attempt that was retried."""
+    executor: str = "serial"
+    seconds: float = 0.0
+    store: str | None = None
+
+    def to_dict(self) -> dict:
+        return {
+            "n_chunks": self.n_chunks,
+            "computed": len(self.computed),
+            "reused": len(self.reused),
+            "retried": [{"chunk": i, "attempt": a, "error": e} for i, a, e in self.retried],
+            "executor": self.executor,
+            "seconds": self.seconds,
+            "store": self.store,
+        }
+
+
+def _hook() -> dict:
+    text = os.environ.get(TEST_HOOK_ENV)
+    return json.loads(text) if text else {}
+
+
+def maybe_inject_failure(index: int) -> None:
+    """Test hook (see :data:`TEST_HOOK_ENV`): fail chunk ``index`` once."""
+    hook = _hook()
+    if index in hook.get("fail_always", ()):
+        raise RuntimeError(f"injected permanent failure of chunk {index}")
+    if index in hook.get("fail_once", ()):
+        marker = os.path.join(hook["marker_dir"], f"failed-{index}")
+        if not os.path.exists(marker):
+            open(marker, "w").close()
+            raise RuntimeError(f"injected failure of chunk {index}")
+
+
+def _progress_bar(progress, total: int, initial: int, unit: str, desc: str):
+    """tqdm on stderr (progress=True), a callable (called with units done), or nothing."""
+    if progress is True:
+        from tqdm import tqdm
+
+        return tqdm(total=total, initial=initial, unit=unit, unit_scale=total > 10_000, desc=desc, file=sys.stderr,
+                    mininterval=0.5, smoothing=0.1, dynamic_ncols=True)
+    if callable(progress):
+        if initial:
+            progress(initial)
+
+        class _Callback:
+            def update(self, n):
+                progress(n)
+
+            def close(self):
+                pass
+
+            def write(self, s):
+                pass
+
+        return _Callback()
+    return None
+
+
+def run_chunks(
+    job: ChunkJob,
+    *,
+    store: str | os.PathLike | None = None,
+    resume: bool = False,
+    executor: Executor | str | None = None,
+    retries: int = 2,
+    progress: bool | Callable[[int], None] | None = None,
+    desc: str = "herdkit",
+) -> tuple[list[dict], RunReport]:
+    """Compute every chunk of ``job`` (reusing those already in ``store``); return them in order.
+
+    A failed chunk is resubmitted up to ``retries`` times (each attempt is recorded in
+    the report); if it still fails, the other chunks are finished and saved and a
+    :class:`SweepError` names the failures, so a rerun with ``resume`` only redoes them.
+    """
+    if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
+        raise ValueError(f"`retries` must be a non-negative integer, got {retries!r}.")
+    t0 = time.perf_counter()
+    n = len(job.items)
+    weights = list(job.weights) if job.weights else [1] * n
+    st = None
+    if store is not None:
+        st = ChunkStore.open(store, kind=job.kind, spec=job.spec, layout=job.layout, n_chunks=n, resume=resume,
+                             argument="store")
+    results: list[dict | None] = [None] * n
+    report = RunReport(n_chunks=n, store=str(store) if store is not None else None)
+    if st is not None:
+        for i in sorted(st.finished()):
+            arrays = st.read(i)
+            if arrays is not None:
+                results[i] = arrays
+                report.reused.append(i)
+    todo = [i for i in range(n) if results[i] is None]
+    own_executor = not isinstance(executor, Executor)
+    ex = make_executor(executor) if own_executor else executor
+    report.executor = ex.describe()
+    hook = _hook()
+    bar = _progress_bar(progress, sum(weights), sum(weights[i] for i in report.reused), job.unit, desc)
+    failed: dict[int, str] = {}
+    try:
+        if todo:
+            ex.start(job.task, job.context)
+            pending = {ex.submit(job.items[i]): (i, 1) for i in todo}
+            while pending:
+                for h in ex.wait_some(pending):
+                    i, attempt = pending.pop(h)
+                    try:
+                        arrays = ex.result(h)
+                    except Exception as exc:  # the task's own error, or a lost worker
+                        msg = f"{type(exc).__name__}: {exc}"
+                        if attempt <= retries:
+                            report.retried.append((i, attempt, msg))
+                            if bar is not None:
+                                bar.write(f"{desc}: chunk {i} failed ({msg}); retrying (attempt {attempt + 1} of {retries + 1}).")
+                            pending[ex.submit(job.items[i])] = (i, attempt + 1)
+                        else:
+                            failed[i] = msg
+                        continue
+                    arrays = {k: np.asarray(v) for k, v in arrays.items()}
+                    if st is not None:
+                        st.write(i, arrays)
+                    results[i] = arrays
+                    report.computed.append(i)
+                    if bar is not None:
+                        bar.update(weights[i])
+                    if "interrupt_after" in hook and len(report.computed) >= int(hook["interrupt_after"]):
+                        raise KeyboardInterrupt  # test hook: the client dies after k chunks
+    finally:
+        if bar is not None:
+            bar.close()
+        if own_executor:
+            ex.close()
+        else:
+            ex.stop()
+    report.seconds = time.perf_counter() - t0
+    if failed:
+        first = min(failed)
+        where = f" (the {n - len(failed)} others are saved in {str(store)!r}; rerun with resume to redo only these)" if st else ""
+        raise SweepError(
+            f"{len(failed)} chunk(s) failed after {retries + 1} attempts each, e.g. chunk {first}: {failed[first]}{where}."
+        )
+    return results, report  # type: ignore[return-value]
+
+
+def check_no_unknown(options: dict, allowed: Sequence[str], where: str) -> None:
+    unknown = sorted(set(options) - set(allowed))
+    if unknown:
+        raise TypeError(f"{where} got unexpected keyword argument(s): {', '.join(unknown)}.")
