@@ -7,7 +7,7 @@ import pytest
 
 from herdkit.cli import main
 
-QUICK = ["--quick", "--only", "cubic,fig5"]
+QUICK = ["--quick", "--only", "cubic,fig5,fig8"]
 
 
 def run(capsys, *argv):
@@ -29,17 +29,23 @@ def produced(tmp_path_factory):
 
 def test_reproduce_writes_figures_numbers_and_reports(produced):
     files = sorted(p.name for p in (produced / "figures").iterdir())
-    assert files == ["cubic.png", "cubic.svg", "fig5.png", "fig5.svg"]
+    assert files == ["cubic.png", "cubic.svg", "fig5.png", "fig5.svg", "fig8.png", "fig8.svg"]
+    from PIL import Image
+
+    with Image.open(produced / "animations" / "fig8.gif") as im:
+        assert im.n_frames == 30  # quick
     doc = json.loads((produced / "numbers.json").read_text())
     assert doc["quality"] == "quick"
     assert {n["verdict"] for n in doc["numbers"]} <= {"reproduced", "differs"}
     assert doc["figures"]["fig5"] == {"png": "figures/fig5.png", "svg": "figures/fig5.svg"}
-    assert set(doc["figures"]) == {"cubic", "fig5"}
-    assert all(set(n["figures"]) & {"cubic", "fig5"} for n in doc["numbers"])  # --only narrows the numbers too
+    assert set(doc["figures"]) == {"cubic", "fig5", "fig8"}
+    assert doc["figures"]["fig8"]["gif"] == "animations/fig8.gif"
+    assert all(set(n["figures"]) & {"cubic", "fig5", "fig8"} for n in doc["numbers"])  # --only narrows the numbers
     md = (produced / "report.md").read_text()
     assert "![fig5](figures/fig5.png)" in md and "## Errata" in md and "E1." in md
     html = (produced / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == 2 and "imagesLoaded" in html
+    assert html.count("data:image/png;base64,") == 3 and html.count("data:image/gif;base64,") == 1
+    assert "imagesLoaded" in html
     assert 'src="figures/' not in html  # self-contained: no links to image files
     assert leftovers(produced.parent) == []
     assert oct(produced.stat().st_mode & 0o777) != oct(0o700)

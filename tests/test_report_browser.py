@@ -13,10 +13,10 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 @pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed (.ci/run installs it: apt-get install chromium)")
 def test_report_html_loads_every_image_in_chromium(tmp_path):
-    res = reproduce(tmp_path / "paper", only="cos_sin2,cubic,fig5,fig12", quality="quick", progress=None)
+    res = reproduce(tmp_path / "paper", only="cos_sin2,cubic,fig8,fig12", quality="quick", progress=None)
     html = res.out / "report.html"
     n_embedded = html.read_text().count("<img ")
-    assert n_embedded == len(res.figures) >= 3
+    assert n_embedded == len(res.figures) + 1 >= 4  # every figure, and fig8's animation (a GIF)
     profile = tmp_path / "profile"
     cmd = [
         CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",

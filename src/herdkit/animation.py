@@ -160,7 +160,11 @@ def animate_trajectory(
             ax.plot(radius * np.cos(th), radius * np.sin(th), "--", color=color, lw=1.0, label=f"{name} = {radius:.4f}")
     n = ev.shape[1]
     cmap = mpl.colormaps["viridis"]
-    colors = ["tab:red" if i == traj.leader else cmap(i / max(n - 1, 1)) for i in range(n)]
+    few = ["tab:purple", "tab:orange", "tab:green", "tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray"]
+    followers = [i for i in range(n) if i != traj.leader]
+    colors = ["tab:red"] * n
+    for j, i in enumerate(followers):  # distinct named colours for a few evaders, a colormap for a flock
+        colors[i] = few[j] if n <= len(few) + 1 else cmap(j / max(len(followers) - 1, 1))
     trails = [ax.plot([], [], lw=0.9, color=c, alpha=0.8)[0] for c in colors]
     heads = ax.scatter(ev[0, :, 0], ev[0, :, 1], s=14, c=colors, zorder=5, label="evaders")
     (ptrail,) = ax.plot([], [], lw=0.9, color="tab:blue", alpha=0.6)

@@ -89,6 +89,9 @@ def _report_md(ctx: dict) -> str:
         if f["files"]:
             out += [f"![{f['name']}]({f['files']['png']})", "", f"Files: `{f['files']['png']}`, `{f['files']['svg']}` "
                     f"({f['seconds']:.1f} s).", ""]
+            if "gif" in f["files"]:
+                out += [f"Animation of this run (inertial frame, trails, limit circles): ![{f['name']} animation]"
+                        f"({f['files']['gif']})", ""]
             if f["values"]:
                 out += ["Our numbers:", ""] + [f"- {k}: {_fmt(v)}" for k, v in f["values"].items()] + [""]
         else:
@@ -251,6 +254,10 @@ def write_report_html(path: Path, ctx: dict, root: Path) -> None:
             data = base64.b64encode((root / f["files"]["png"]).read_bytes()).decode("ascii")
             parts.append(f"<figure><img alt=\"{e(f['name'])}\" src=\"data:image/png;base64,{data}\">"
                          f"<figcaption>Paper (label <code>{e(f['label'])}</code>): <em>{e(f['caption'])}</em></figcaption></figure>")
+            if "gif" in f["files"]:
+                gif = base64.b64encode((root / f["files"]["gif"]).read_bytes()).decode("ascii")
+                parts.append(f"<figure><img alt=\"{e(f['name'])} animation\" src=\"data:image/gif;base64,{gif}\">"
+                             "<figcaption>Animation of this run: inertial frame, trails, limit circles.</figcaption></figure>")
             if f["values"]:
                 parts.append("<p>Our numbers:</p><ul>" + "".join(f"<li>{e(k)}: {e(_fmt(v))}</li>" for k, v in f["values"].items())
                              + "</ul>")

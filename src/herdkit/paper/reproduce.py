@@ -66,6 +66,22 @@ def check_output_dir(out: str | os.PathLike, *, force: bool) -> Path:
     return out
 
 
+def _animate_fig8(root: Path, quality) -> str:
+    """The two-evader run of Figs 8-9 as a GIF in the inertial frame (evaders with trails, limit circles)."""
+    from ._common import FOLLOWER_START, LEADER_START
+    from .spiral import spiral_run
+
+    traj, _ = spiral_run(2.0, [LEADER_START, FOLLOWER_START], quality=quality, t_final=20.0)
+    n_frames = {"quick": 30, "default": 80, "full": 160}[quality.name]
+    rel = "animations/fig8.gif"
+    traj.animate(root / rel, frame="xy", frames=n_frames, fps=12, dpi=80, figsize=(5.0, 5.0))
+    return rel
+
+
+ANIMATED = {"fig8": _animate_fig8}
+"""Figures that also get an animation of their run (written beside the figures, shown in the report)."""
+
+
 def _stderr(msg: str) -> None:
     print(f"herdkit reproduce: {msg}", file=sys.stderr, flush=True)
 
@@ -137,9 +153,12 @@ def reproduce(
                 rel = f"figures/{name}.{fmt}"
                 fig.savefig(tmp / rel, format=fmt, dpi=110)
                 files[fmt] = rel
+            if name in ANIMATED:
+                (tmp / "animations").mkdir(exist_ok=True)
+                files["gif"] = ANIMATED[name](tmp, q)
             dt = time.perf_counter() - t0
             figs[name] = files
-            say(f"[{k}/{total}] {name}: {files['png']}, {files['svg']} ({dt:.1f} s)")
+            say(f"[{k}/{total}] {name}: {', '.join(files.values())} ({dt:.1f} s)")
             entries.append({"name": name, "title": spec.title, "label": spec.label, "caption": spec.caption,
                             "files": files, "values": values, "notes": list(spec.notes), "missing": "", "seconds": dt})
         t0 = time.perf_counter()
@@ -147,8 +166,8 @@ def reproduce(
         if only is not None:
             doc["numbers"] = [n for n in doc["numbers"] if set(n["figures"]) & set(names)] or doc["numbers"]
             doc["counts"] = {v: sum(n["verdict"] == v for n in doc["numbers"]) for v in ("reproduced", "differs")}
-        doc["figures"] = {e["name"]: ({"png": e["files"]["png"], "svg": e["files"]["svg"]} if e["files"] else
-                                      {"not_yet_reproduced": e["missing"]}) for e in entries}
+        doc["figures"] = {e["name"]: (dict(e["files"]) if e["files"] else {"not_yet_reproduced": e["missing"]})
+                          for e in entries}
         doc["quality"] = q.name
         (tmp / "numbers.json").write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8")
         say(f"[{total}/{total}] numbers.json: {doc['counts']['reproduced']} reproduced, {doc['counts']['differs']} differ "
@@ -169,5 +188,6 @@ def reproduce(
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    say(f"wrote {out}/ (report.html, report.md, numbers.json, figures/) in {seconds:.0f} s")
+    say(f"wrote {out}/ (report.html, report.md, numbers.json, figures/{', animations/' if any('gif' in f for f in figs.values()) else ''}) "
+        f"in {seconds:.0f} s")
     return ReproduceResult(out=out, figures=figs, missing=missing, numbers=doc, seconds=seconds)
