@@ -87,16 +87,32 @@ def test_unwritable_or_missing_folder_is_refused(tmp_path, capsys):
     assert code == 2 and "is a file" in err
 
 
-def test_failure_midway_leaves_nothing(tmp_path, monkeypatch):
-    from herdkit.paper import FIGURES
+def test_a_crash_midway_leaves_nothing(tmp_path, monkeypatch):
+    import herdkit.paper.numbers as numbers
     from herdkit.paper import reproduce as rep
-
-    spec = FIGURES["cubic"]
 
     def boom(**kw):
         raise RuntimeError("simulated failure")
 
-    monkeypatch.setitem(FIGURES, "cubic", type(spec)(**{**spec.__dict__, "make": boom}))
+    monkeypatch.setattr(numbers, "numbers_document", boom)
     with pytest.raises(RuntimeError):
         rep.reproduce(tmp_path / "r", only="cubic", quality="quick", progress=None)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_failing_figure_is_reported_and_the_rest_written(tmp_path, monkeypatch, capsys):
+    from herdkit.paper import FIGURES
+
+    spec = FIGURES["fig5"]
+
+    def boom(**kw):
+        raise ValueError("the optimiser did not converge")
+
+    monkeypatch.setitem(FIGURES, "fig5", type(spec)(**{**spec.__dict__, "make": boom}))
+    code, out, err = run(capsys, "--out", str(tmp_path / "r"), "--quick", "--only", "cubic,fig5")
+    assert code == 1 and "fig5: FAILED" in err and "could not be computed (fig5)" in err
+    res = tmp_path / "r"
+    assert sorted(p.name for p in (res / "figures").iterdir()) == ["cubic.png", "cubic.svg"]
+    assert "the optimiser did not converge" in (res / "report.md").read_text()
+    doc = json.loads((res / "numbers.json").read_text())
+    assert "not_reproduced" in doc["figures"]["fig5"]

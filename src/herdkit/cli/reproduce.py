@@ -30,5 +30,12 @@ def register(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..paper.reproduce import reproduce
 
-    reproduce(args.out, only=args.only, force=args.force, quality=args.quality, command=args.command_line)
+    import sys
+
+    res = reproduce(args.out, only=args.only, force=args.force, quality=args.quality, command=args.command_line)
+    if res.failed:
+        names = ", ".join(res.failed)
+        print(f"herdkit reproduce: error: {len(res.failed)} figure(s) could not be computed ({names}); "
+              f"{args.out}/report.md says why.", file=sys.stderr)
+        return 1
     return 0

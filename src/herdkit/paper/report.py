@@ -79,7 +79,7 @@ def _report_md(ctx: dict) -> str:
             "`numbers.json` has every field).", ""]
     done = [f for f in ctx["figures"] if f["files"]]
     missing = [f for f in ctx["figures"] if not f["files"]]
-    out.append(f"**Figures:** {len(done)} reproduced" + (f"; not yet reproduced: {', '.join(f['name'] for f in missing)}."
+    out.append(f"**Figures:** {len(done)} reproduced" + (f"; not reproduced: {', '.join(f['name'] for f in missing)}."
                                                       if missing else "."))
     out += ["", "## The paper's numbers", "", numbers_table_md(ctx["numbers"]["numbers"]), "",
             "### Where they differ", "", _differences_md(ctx["numbers"]["numbers"]), ""]
@@ -95,7 +95,7 @@ def _report_md(ctx: dict) -> str:
             if f["values"]:
                 out += ["Our numbers:", ""] + [f"- {k}: {_fmt(v)}" for k, v in f["values"].items()] + [""]
         else:
-            out += [f"**Not yet reproduced:** {f['missing']}", ""]
+            out += [f"**Not reproduced:** {f['missing']}", ""]
         related = [n["id"] for n in ctx["numbers"]["numbers"] if f["name"] in n["figures"]]
         if related:
             out += ["Paper numbers: " + ", ".join(f"`{r}`" for r in related) + ".", ""]
@@ -263,7 +263,7 @@ def write_report_html(path: Path, ctx: dict, root: Path) -> None:
                              + "</ul>")
         else:
             parts.append(f"<p>Paper (label <code>{e(f['label'])}</code>): <em>{e(f['caption'])}</em></p>"
-                         f"<p class=\"missing\"><strong>Not yet reproduced:</strong> {e(f['missing'])}</p>")
+                         f"<p class=\"missing\"><strong>Not reproduced:</strong> {e(f['missing'])}</p>")
         if f["notes"]:
             parts.append("<ul>" + "".join(f"<li>{e(n)}</li>" for n in f["notes"]) + "</ul>")
         parts.append("</section>")

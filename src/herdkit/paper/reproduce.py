@@ -32,6 +32,7 @@ class ReproduceResult:
     missing: dict
     numbers: dict
     seconds: float
+    failed: dict = None  # name -> why, for figures whose computation raised (they are in the report as such)
 
 
 def parse_only(only: str | Iterable[str] | None) -> list[str]:
@@ -66,16 +67,14 @@ def check_output_dir(out: str | os.PathLike, *, force: bool) -> Path:
     return out
 
 
-def _animate_fig8(root: Path, quality) -> str:
+def _animate_fig8(root: Path, quality) -> None:
     """The two-evader run of Figs 8-9 as a GIF in the inertial frame (evaders with trails, limit circles)."""
     from ._common import FOLLOWER_START, LEADER_START
     from .spiral import spiral_run
 
     traj, _ = spiral_run(2.0, [LEADER_START, FOLLOWER_START], quality=quality, t_final=20.0)
     n_frames = {"quick": 30, "default": 80, "full": 160}[quality.name]
-    rel = "animations/fig8.gif"
-    traj.animate(root / rel, frame="xy", frames=n_frames, fps=12, dpi=80, figsize=(5.0, 5.0))
-    return rel
+    traj.animate(root / "animations" / "fig8.gif", frame="xy", frames=n_frames, fps=12, dpi=80, figsize=(5.0, 5.0))
 
 
 ANIMATED = {"fig8": _animate_fig8}
@@ -135,6 +134,7 @@ def reproduce(
         (tmp / "figures").mkdir()
         figs: dict = {}
         missing: dict = {}
+        failed: dict = {}
         entries = []
         total = len(names) + 1
         for k, name in enumerate(names, start=1):
@@ -147,15 +147,27 @@ def reproduce(
                                 "seconds": 0.0})
                 continue
             t0 = time.perf_counter()
-            fig, values = spec.make(quality=q)
-            files = {}
-            for fmt in ("png", "svg"):
-                rel = f"figures/{name}.{fmt}"
-                fig.savefig(tmp / rel, format=fmt, dpi=110)
-                files[fmt] = rel
-            if name in ANIMATED:
-                (tmp / "animations").mkdir(exist_ok=True)
-                files["gif"] = ANIMATED[name](tmp, q)
+            files: dict = {}
+            try:
+                fig, values = spec.make(quality=q)
+                for fmt in ("png", "svg"):
+                    rel = f"figures/{name}.{fmt}"
+                    files[fmt] = rel
+                    fig.savefig(tmp / rel, format=fmt, dpi=110)
+                if name in ANIMATED:
+                    (tmp / "animations").mkdir(exist_ok=True)
+                    files["gif"] = f"animations/{name}.gif"
+                    ANIMATED[name](tmp, q)
+            except Exception as exc:  # one figure's failure is reported, not fatal to the others
+                for rel in files.values():
+                    (tmp / rel).unlink(missing_ok=True)
+                why = f"computing it failed: {type(exc).__name__}: {exc}"
+                failed[name] = why
+                say(f"[{k}/{total}] {name}: FAILED ({type(exc).__name__}: {exc})")
+                entries.append({"name": name, "title": spec.title, "label": spec.label, "caption": spec.caption,
+                                "files": None, "values": {}, "notes": list(spec.notes), "missing": why,
+                                "seconds": time.perf_counter() - t0})
+                continue
             dt = time.perf_counter() - t0
             figs[name] = files
             say(f"[{k}/{total}] {name}: {', '.join(files.values())} ({dt:.1f} s)")
@@ -166,7 +178,7 @@ def reproduce(
         if only is not None:
             doc["numbers"] = [n for n in doc["numbers"] if set(n["figures"]) & set(names)] or doc["numbers"]
             doc["counts"] = {v: sum(n["verdict"] == v for n in doc["numbers"]) for v in ("reproduced", "differs")}
-        doc["figures"] = {e["name"]: (dict(e["files"]) if e["files"] else {"not_yet_reproduced": e["missing"]})
+        doc["figures"] = {e["name"]: (dict(e["files"]) if e["files"] else {"not_reproduced": e["missing"]})
                           for e in entries}
         doc["quality"] = q.name
         (tmp / "numbers.json").write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8")
@@ -190,4 +202,4 @@ def reproduce(
         raise
     say(f"wrote {out}/ (report.html, report.md, numbers.json, figures/{', animations/' if any('gif' in f for f in figs.values()) else ''}) "
         f"in {seconds:.0f} s")
-    return ReproduceResult(out=out, figures=figs, missing=missing, numbers=doc, seconds=seconds)
+    return ReproduceResult(out=out, figures=figs, missing=missing, numbers=doc, seconds=seconds, failed=failed)

@@ -79,7 +79,8 @@ def fig3(ax=None, *, quality="default"):
 # --------------------------------------------------------------------------- Lyapunov estimates (issue 5)
 
 _ELLIPSE_OPTIONS = {
-    "quick": {"n_verify": 2000, "n_interior_angles": 120, "n_interior_radii": 15, "n_constraint": 90, "maxiter": 60},
+    # Coarser constraint and interior grids; verification keeps the library's minimum of 10^4 boundary points.
+    "quick": {"n_verify": 10_000, "n_interior_angles": 180, "n_interior_radii": 20, "n_constraint": 120},
     "default": {},
     "full": {},
 }
