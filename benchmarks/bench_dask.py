@@ -11,7 +11,9 @@ Measured in the same run (all after a warm-up that loads the compiled engine):
   of 2 single-threaded worker processes, tiles of T×T cells, cluster start-up and the
   workers' first load of the compiled engine timed separately from the map;
 
-and printed as ratios: parallel efficiency T(1 worker) / (2 · T(2 workers)) for both
+CPU seconds (engine threads; Dask workers + client) are printed too, as an overhead
+measure that other load cannot inflate; the load average is printed with each (other processes share the cores), and all is
+printed as ratios: parallel efficiency T(1 worker) / (2 · T(2 workers)) for both
 paths, and the Dask path's overhead T_dask / T_engine at equal core counts. The Dask
 maps are checked to equal the engine's cell for cell.
 
@@ -50,16 +52,18 @@ def main() -> int:
     n = args.grid
     cores = os.cpu_count()
     print(f"W1 follower basin, {n}x{n} = {n * n} trajectories, tiles {args.tile}x{args.tile}, "
-          f"{cores} cores, herdkit {hk.__version__}", flush=True)
+          f"{cores} cores, herdkit {hk.__version__}; load average before start {os.getloadavg()[0]:.2f}", flush=True)
     hk.basin(P, "follower", grid=8, **W1)  # warm-up: load the compiled engine
 
-    times = {}
+    times, cpu = {}, {}
     results = {}
     for threads in ((2,) if args.skip_engine1 else (1, 2)):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         results[f"engine{threads}"] = hk.basin(P, "follower", grid=n, workers=threads, **W1)
         times[f"engine{threads}"] = time.perf_counter() - t0
-        print(f"  engine, {threads} thread(s): {times[f'engine{threads}']:.2f} s", flush=True)
+        cpu[f"engine{threads}"] = time.process_time() - c0
+        print(f"  engine, {threads} thread(s): {times[f'engine{threads}']:.2f} s, CPU {cpu[f'engine{threads}']:.2f} s "
+              f"(load average now {os.getloadavg()[0]:.2f})", flush=True)
 
     for workers in (1, 2):
         t0 = time.perf_counter()
@@ -69,14 +73,20 @@ def main() -> int:
             t0 = time.perf_counter()
             run_basin(P, "follower", grid=2 * workers, tile=2, executor=ex, **W1)  # workers load the engine
             warmup = time.perf_counter() - t0
-            t1 = time.perf_counter()
+            w0 = ex.client.run(time.process_time)
+            t1, c1 = time.perf_counter(), time.process_time()
             res = run_basin(P, "follower", grid=n, tile=args.tile, executor=ex, **W1)
             times[f"dask{workers}"] = time.perf_counter() - t1
+            w1 = ex.client.run(time.process_time)
+            # CPU of the workers (engine + Dask's threads) and of the client (leader table, assembly)
+            cpu[f"dask{workers}"] = sum(w1[k] - w0[k] for k in w1) + time.process_time() - c1
         finally:
             ex.close()
         results[f"dask{workers}"] = res
-        print(f"  dask LocalCluster, {workers} worker(s) x 1 thread: {times[f'dask{workers}']:.2f} s "
-              f"(+ {startup:.2f} s cluster start-up, {warmup:.2f} s worker warm-up)", flush=True)
+        print(f"  dask LocalCluster, {workers} worker(s) x 1 thread: {times[f'dask{workers}']:.2f} s, "
+              f"CPU {cpu[f'dask{workers}']:.2f} s "
+              f"(+ {startup:.2f} s cluster start-up, {warmup:.2f} s worker warm-up; load average now "
+              f"{os.getloadavg()[0]:.2f})", flush=True)
 
     ref = results["engine2"]
     for key, res in results.items():
@@ -91,6 +101,9 @@ def main() -> int:
         print(f"  engine parallel efficiency T(1 thread) / (2 T(2 threads)) = {times['engine1'] / (2 * times['engine2']):.3f}")
         print(f"  dask overhead, 1 core:  T_dask(1 worker) / T_engine(1 thread) = {times['dask1'] / times['engine1']:.3f}")
     print(f"  dask overhead, 2 cores: T_dask(2 workers) / T_engine(2 threads) = {times['dask2'] / times['engine2']:.3f}")
+    base = "engine1" if "engine1" in cpu else "engine2"
+    print(f"  dask CPU overhead (load-independent): CPU_dask(1 worker) / CPU_{base} = {cpu['dask1'] / cpu[base]:.3f}, "
+          f"CPU_dask(2 workers) / CPU_{base} = {cpu['dask2'] / cpu[base]:.3f}")
     return 0
 
 

@@ -303,3 +303,25 @@ def test_cli_killed_then_resumed_equals_uninterrupted(tmp_path):
     assert full.returncode == 0, err
     assert (store / "sweep.csv").read_text() == ref_table.read_text()
     assert json.loads(out)["rows"] == json.loads(out_full)["rows"]
+
+
+def test_cli_interrupted_says_how_to_resume(tmp_path, monkeypatch, capsys):
+    hook(monkeypatch, interrupt_after=2)
+    store = tmp_path / "s"
+    assert main(["sweep", "--omega", "1:3:5", "--chunk-size", "1", "--out", str(store), "--no-progress"]) == 130
+    assert "rerun the same command with --resume" in capsys.readouterr().err
+    monkeypatch.delenv(TEST_HOOK_ENV)
+    assert main(["sweep", "--omega", "1:3:5", "--chunk-size", "1", "--out", str(store), "--resume", "--json",
+                 "--no-progress"]) == 0
+    run = json.loads(capsys.readouterr().out)["run"]
+    assert (run["computed"], run["reused"]) == (3, 2)
+
+
+def test_parquet_table_equals_csv(tmp_path):
+    pq = pytest.importorskip("pyarrow.parquet")
+    assert main(["sweep", "--omega", "1,2", "--k1", "0,1", "--table", str(tmp_path / "t.csv"), "--no-progress"]) == 0
+    table = pq.read_table(tmp_path / "t.parquet").to_pydict()
+    ref = parameter_sweep(omega="1,2", k1="0,1")
+    assert table["r_star"] == ref.columns["r_star"].tolist()
+    assert table["conditions_hold"] == ref.columns["conditions_hold"].tolist()
+    assert table["kind"] == ref.columns["kind"].tolist()

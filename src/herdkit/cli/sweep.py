@@ -38,8 +38,12 @@ def add_scale_arguments(parser: argparse.ArgumentParser, *, store_option: str = 
     g.add_argument("--retries", type=int, default=2, metavar="N", help="extra attempts for a failed chunk (default 2)")
 
 
-def executor_from_args(args: argparse.Namespace):
-    """The executor the options ask for (serial by default); the caller closes it."""
+def executor_from_args(args: argparse.Namespace, *, threads: int | None = None):
+    """The executor the options ask for (serial by default); the caller closes it.
+
+    ``threads``: Numba threads per chunk (e.g. ``herdkit basin --workers``); default as
+    :func:`herdkit.sweep.make_executor` chooses.
+    """
     from ..sweep import make_executor
 
     if args.retries < 0:
@@ -49,12 +53,12 @@ def executor_from_args(args: argparse.Namespace):
     if args.scheduler:
         if args.processes:
             raise ValueError("`--processes` sets the workers of a local cluster; a `--scheduler` cluster has its own.")
-        return make_executor("dask", scheduler=args.scheduler, connect_timeout=args.connect_timeout)
+        return make_executor("dask", scheduler=args.scheduler, threads=threads, connect_timeout=args.connect_timeout)
     if args.dask:
-        return make_executor("dask", workers=args.processes)
+        return make_executor("dask", workers=args.processes, threads=threads)
     if args.processes:
-        return make_executor("processes", workers=args.processes)
-    return make_executor("serial")
+        return make_executor("processes", workers=args.processes, threads=threads)
+    return make_executor("serial", threads=threads)
 
 
 def register(sub) -> None:
@@ -158,6 +162,12 @@ def run(args: argparse.Namespace) -> int:
     except SweepError as exc:
         print(f"herdkit sweep: error: {exc}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        if args.out is not None:
+            print(f"herdkit sweep: interrupted; the finished chunks are saved in {str(args.out)!r}, "
+                  f"rerun the same command with --resume to compute only the rest.", file=sys.stderr)
+            return 130
+        raise
     finally:
         executor.close()
     written = []

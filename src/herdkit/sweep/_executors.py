@@ -266,6 +266,18 @@ class DaskExecutor(Executor):
         if scheduler is not None:
             self.workers = max(1, len(self.client.scheduler_info().get("workers", {})))
 
+    @property
+    def dashboard_link(self) -> str | None:
+        """Dask's own progress pages (needs bokeh on the scheduler), or None."""
+        try:
+            import bokeh  # noqa: F401
+        except ImportError:
+            return None
+        try:
+            return self.client.dashboard_link
+        except Exception:  # pragma: no cover - no dashboard on this scheduler
+            return None
+
     def describe(self) -> str:
         where = "LocalCluster on loopback" if self._cluster is not None else self.scheduler
         return f"dask ({where}, {self.workers} worker{'s' if self.workers != 1 else ''})"
@@ -308,6 +320,7 @@ def make_executor(
     *,
     workers: int | None = None,
     scheduler: str | None = None,
+    threads: int | None = None,
     connect_timeout: float = DEFAULT_CONNECT_TIMEOUT,
 ) -> Executor:
     """An executor by name.
@@ -322,6 +335,9 @@ def make_executor(
         Processes (default: one per core).
     scheduler : str, optional
         ``tcp://HOST:PORT`` of a running Dask scheduler (implies ``kind="dask"``).
+    threads : int, optional
+        Numba threads per chunk (default: all cores for serial, cores / workers for
+        local processes and LocalCluster workers, the worker's own setting on a cluster).
     connect_timeout : float
         Seconds to wait for the scheduler; then a ValueError saying it is unreachable.
     """
@@ -334,12 +350,13 @@ def make_executor(
     kind = kind or "serial"
     if kind not in EXECUTORS:
         raise ValueError(f"`executor` must be one of {', '.join(EXECUTORS)}, got {kind!r}.")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise ValueError(f"`workers` must be a positive integer, got {workers!r}.")
+    for name, val in (("workers", workers), ("threads", threads)):
+        if val is not None and (isinstance(val, bool) or not isinstance(val, int) or val < 1):
+            raise ValueError(f"`{name}` must be a positive integer, got {val!r}.")
     if kind == "serial":
-        return SerialExecutor()
+        return SerialExecutor(threads)
     if kind == "processes":
-        return ProcessExecutor(workers)
+        return ProcessExecutor(workers, threads)
     if not (isinstance(connect_timeout, (int, float)) and math.isfinite(connect_timeout) and connect_timeout > 0):
         raise ValueError(f"`connect_timeout` must be a positive number of seconds, got {connect_timeout!r}.")
-    return DaskExecutor(scheduler, workers=workers, connect_timeout=float(connect_timeout))
+    return DaskExecutor(scheduler, workers=workers, threads=threads, connect_timeout=float(connect_timeout))

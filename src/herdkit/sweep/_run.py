@@ -168,6 +168,9 @@ def run_chunks(
     hook = _hook()
     bar = _progress_bar(progress, sum(weights), sum(weights[i] for i in report.reused), job.unit, desc)
     failed: dict[int, str] = {}
+    link = getattr(ex, "dashboard_link", None)
+    if todo and progress is True and link:
+        bar.write(f"{desc}: Dask dashboard (task progress) at {link}")
     try:
         if todo:
             ex.start(job.task, job.context)
