@@ -44,12 +44,19 @@ def register(sub) -> None:
     p.set_defaults(run=run)
 
 
-def _grid_pi_roa_radius(result) -> float:
-    """Least radius of a cell centre outside the basin (the largest all-basin centred disc, to a cell)."""
+def _grid_pi_roa_radius(result) -> float | None:
+    """A lower bound on the PI-ROA radius from the grid: the least radius of a cell outside
+    the basin, less half a cell diagonal (the boundary may pass anywhere in that cell).
+
+    None when every cell is in the basin (the radius exceeds the grid).
+    """
     x, y = np.meshgrid(result.x, result.y)
     r = np.hypot(x, y)
     outside = ~result.in_basin
-    return float(r[outside].min()) if outside.any() else float("inf")
+    if not outside.any():
+        return None
+    half_diagonal = 0.5 * math.hypot(result.x[1] - result.x[0], result.y[1] - result.y[0])
+    return max(0.0, float(r[outside].min()) - half_diagonal)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -64,6 +71,10 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("`--method grid` takes kappa = each grid point's own radius (the brute-force S); drop `--kappa`.")
     if not spiral and (args.kappa is not None or args.sweep is not None):
         raise ValueError("`--kappa` and `--sweep` only apply to the spiral law (k1 > 0).")
+    if args.sweep is not None and args.sweep < 2:
+        raise ValueError(f"`--sweep` must be at least 2 values of kappa, got {args.sweep}.")
+    if args.sweep is not None and args.kappa is not None:
+        raise ValueError("`--sweep` chooses its own kappa values in (0, c]; drop `--kappa`.")
     if args.sweep is not None and args.method != "lyapunov":
         raise ValueError("`--sweep` only applies to --method lyapunov.")
     if args.compare and spiral and args.sweep is None:
@@ -89,6 +100,8 @@ def run(args: argparse.Namespace) -> int:
     elif args.method == "lyapunov":
         ell = lyap.leader_ellipse(params, args.kappa)
         out.update(ell.to_dict())
+        if not ell.verified or ell.extra.get("fallback"):
+            sys.stderr.write(f"herdkit roa: warning: {ell.message}\n")
         plot_kw["ellipse"] = ell
         if not spiral:
             out["pi_roa_radius"] = lyap.pi_roa_radius(ell)
@@ -121,7 +134,10 @@ def run(args: argparse.Namespace) -> int:
         if spiral:
             out["comparison"] = compare_sweep(params, sweep, grid=args.grid, t_final=args.t_final)
         else:
-            out["comparison"] = compare_circle(params, grid=args.grid, t_final=args.t_final)
+            out["comparison"] = compare_circle(
+                params, grid=args.grid, t_final=args.t_final,
+                ellipse=plot_kw.get("ellipse"), exact=plot_kw.get("exact"),
+            )
     if args.plot is not None:
         from ..plotting import save_figure
         from ..roa.plots import plot_roa
@@ -148,6 +164,8 @@ def _print_human(out: dict, args) -> None:
             w(f"  {key}: {out[key]}\n")
     if "A" in out:
         w(f"  A = {out['A']}\n")
+    if "message" in out:
+        w(f"  optimiser: {out['message']}\n")
     if "comparison" in out and "ellipse_over_exact" not in out["comparison"]:
         c = out["comparison"]
         w(f"  union of ellipses / brute-force S area = {c['union_over_grid']:.4g} ({c['union_area']:.4g} / {c['grid']['area']:.4g})\n")

@@ -10,19 +10,29 @@ import numpy as np
 __all__ = ["compare_circle", "compare_leader", "compare_sweep"]
 
 
-def compare_circle(params, *, grid: int = 200, t_final: float = 200.0, workers: int | None = None, **ellipse_options) -> dict[str, Any]:
+def compare_circle(
+    params,
+    *,
+    grid: int = 200,
+    t_final: float = 200.0,
+    workers: int | None = None,
+    ellipse=None,
+    exact=None,
+    **ellipse_options,
+) -> dict[str, Any]:
     """Circle law: Ω_s vs the exact basin (stable manifold) vs the brute-force grid.
 
     Returns a JSON-ready dict with each estimate's area, the ellipse's area as a
     fraction of the exact and of the brute-force area, and the PI-ROA radius from
-    the ellipse and from the exact boundary.
+    the ellipse and from the exact boundary. ``ellipse`` and ``exact`` may be
+    passed in when already computed.
     """
     from .basin import basin
     from .lyapunov import leader_ellipse, pi_roa_radius
     from .manifold import circle_basin_boundary
 
-    ell = leader_ellipse(params, **ellipse_options)
-    exact = circle_basin_boundary(params)
+    ell = leader_ellipse(params, **ellipse_options) if ellipse is None else ellipse
+    exact = circle_basin_boundary(params) if exact is None else exact
     grid_result = basin(params, "circle", grid=grid, t_final=t_final, workers=workers)
     x, y = np.meshgrid(grid_result.x, grid_result.y)
     in_exact = exact.contains(np.stack([x, y], axis=-1))

@@ -8,19 +8,27 @@ E = {w : wᵀ A w ≤ 1}, w = x − x*, subject to
 
 (after Davison & Kurak 1971; the paper used MATLAB's fmincon). Here:
 
-* A = L Lᵀ with L lower-triangular and a log-parametrised diagonal, so every
-  iterate is positive definite — no eigenvalue constraint is needed;
+* A is parametrised as level × Rot(θ) diag(e^α, e^−α) Rot(θ)ᵀ, positive definite
+  for every (α, θ, level): no eigenvalue constraint is needed;
 * the start is the solution P of P J + Jᵀ P = −I (``solve_continuous_lyapunov``),
-  normalised and grown to the largest level set of that fixed shape that passes
-  the check (what fixed-shape tools report; kept as ``fixed_shape_area``);
-* the constraint is imposed at ``n_constraint`` boundary angles during the
-  optimisation (SciPy SLSQP) on tanh(V̇ / |J|₂): dimensionless, smooth, bounded
-  near the pursuer's singularity, and continuous where f vanishes (a normalised
-  cosine of ∇V and f would jump there);
+  normalised to unit determinant and grown to the largest level set of that fixed
+  shape that passes the check (what fixed-shape tools report; kept as
+  ``fixed_shape_area``);
+* for a given shape (α, θ) the largest admissible level is found by bisection, the
+  constraint V̇ < 0 being imposed at ``n_constraint`` boundary angles and on
+  ``n_constraint_radii`` interior level sets (with a small ``margin`` on V̇/(V |J|₂));
+  the area over the shape is maximised by Nelder–Mead — derivative-free, because
+  the admissible level is only piecewise smooth in the shape;
 * the result is then **verified** on ``n_verify`` boundary points and on a polar
-  grid filling the ellipse: V̇ < 0 on E minus the centre. If verification fails,
-  the ellipse is shrunk (level bisection) until it passes; an ellipse that cannot
-  be verified is returned with ``verified=False`` and must not be used.
+  grid filling the ellipse (V̇ < 0 on E minus the centre), plus two exact checks:
+  A J + Jᵀ A ≺ 0 (V̇ < 0 near the centre, inside the innermost grid ring) and no
+  excluded point (another equilibrium, the pursuer's singular point) inside E.
+  If verification fails, the ellipse is shrunk (level bisection) until it passes;
+  an optimiser that does not converge is an error, not a silent fallback.
+
+Verification is by dense sampling, not a proof: a violation would need V̇ ≥ 0 on
+a set thinner than the sampling (the boundary is sampled at ``n_verify`` points,
+the interior on a ``n_interior_angles`` × ``n_interior_radii`` polar grid).
 
 Positive invariance of E plus a unique equilibrium inside E give convergence
 (the paper's Lemma 8); V̇ < 0 on all of E \\ {x*} makes E a Lyapunov sublevel set,
@@ -69,8 +77,9 @@ class LyapunovEllipse:
     initial_A : ndarray (2, 2)
         That fixed-shape ellipse's matrix.
     shrink_factor : float
-        1 if the optimised ellipse verified as it was; otherwise the factor on A's
-        level (< 1 in area) that made it pass.
+        1 if the optimised ellipse verified as it was; otherwise the factor by which
+        its level was reduced to pass (``extra["fallback"]`` says when the
+        Lyapunov-equation start was reported instead).
     message : str
         The optimiser's message and what verification found.
     """
@@ -156,14 +165,23 @@ def _interior_offsets(A: Array, n_angles: int, n_radii: int) -> Array:
     return (fractions[:, None, None] * edge[None, :, :]).reshape(-1, 2)
 
 
-def _verify(f, center, A, n_boundary, n_angles, n_radii, scale, margin=0.0) -> tuple[bool, float, int]:
+def _verify(f, center, A, n_boundary, n_angles, n_radii, scale, margin=0.0, exclude=None) -> tuple[bool, float, int]:
+    """Sampled V̇ < 0 on the boundary and a filled interior, and no excluded point inside."""
+    if exclude is not None and exclude.size:
+        w = exclude - center
+        if np.any(np.einsum("ij,jk,ik->i", w, A, w) <= 1.0):
+            return False, 1.0, 0
     pts = np.concatenate([ellipse_boundary(A, n_boundary), _interior_offsets(A, n_angles, n_radii)])
     worst = float(np.max(vdot_relative(f, center, A, pts, scale)))
     return worst < -margin, worst, int(pts.shape[0])
 
 
-def _largest_verified_level(f, center, A, check, *, grow: float = 2.0, iters: int = 40, start: float = 1.0) -> float | None:
-    """Largest s such that the ellipse {wᵀ (A/s) w ≤ 1} passes ``check`` (bisection on s)."""
+def _largest_verified_level(A, check, *, grow: float = 2.0, iters: int = 40, start: float = 1.0) -> float | None:
+    """Largest s such that the ellipse {wᵀ (A/s) w ≤ 1} passes ``check`` (bisection on s).
+
+    ``check`` tests the whole sublevel set, so admissibility is monotone in s up to
+    sampling: the bisection brackets the first failing level.
+    """
     lo, hi = 0.0, None
     s = start
     # find a passing level from below
@@ -208,6 +226,7 @@ def optimise_ellipse(
     n_interior_radii: int = 60,
     margin: float = 1e-4,
     maxiter: int = 300,
+    exclude: ArrayLike | None = None,
 ) -> LyapunovEllipse:
     """Maximise the area of a quadratic Lyapunov ellipse about ``center`` (Problem 4).
 
@@ -231,7 +250,24 @@ def optimise_ellipse(
         During the optimisation V̇ / (V |J|₂) ≤ −margin is asked on the constraint
         points, a cushion against violations between them; the final
         verification asks only V̇ < 0.
+    maxiter : int
+        Nelder–Mead iterations; not converging within them is a ValueError.
+    exclude : array_like (m, 2), optional
+        Points that must lie outside the ellipse: other equilibria, singular points.
     """
+    for name, value, low in (
+        ("n_constraint", n_constraint, 8),
+        ("n_constraint_radii", n_constraint_radii, 1),
+        ("n_verify", n_verify, 10_000),
+        ("n_interior_angles", n_interior_angles, 8),
+        ("n_interior_radii", n_interior_radii, 1),
+        ("maxiter", maxiter, 1),
+    ):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+            raise ValueError(f"`{name}` must be an integer of at least {low}, got {value!r}.")
+    if not (isinstance(margin, (int, float)) and math.isfinite(margin) and margin >= 0):
+        raise ValueError(f"`margin` must be a finite number >= 0, got {margin!r}.")
+    excl = None if exclude is None else np.asarray(exclude, dtype=float).reshape(-1, 2)
     c = np.asarray(center, dtype=float).reshape(2)
     J = np.asarray(jacobian, dtype=float).reshape(2, 2)
     eig = np.linalg.eigvals(J)
@@ -241,21 +277,23 @@ def optimise_ellipse(
             "a Lyapunov ellipse needs a stable equilibrium."
         )
     scale = float(np.linalg.norm(J, 2))
+    if excl is not None and np.any(np.hypot(*(excl - c).T) == 0):
+        raise ValueError("an `exclude` point coincides with the centre; nothing can be certified.")
     P = solve_continuous_lyapunov(J.T, -np.eye(2))
     P = 0.5 * (P + P.T)
     P /= math.sqrt(np.linalg.det(P))  # unit determinant: area π at level 1
 
     def coarse(A: Array) -> bool:
-        return _verify(f, c, A, n_constraint, n_constraint // 2, n_constraint_radii, scale, margin)[0]
+        return _verify(f, c, A, n_constraint, n_constraint // 2, n_constraint_radii, scale, margin, excl)[0]
 
     def fine(A: Array) -> bool:
-        return _verify(f, c, A, n_verify, n_interior_angles, n_interior_radii, scale)[0]
+        return _verify(f, c, A, n_verify, n_interior_angles, n_interior_radii, scale, 0.0, excl)[0]
 
-    level = _largest_verified_level(f, c, P, coarse)
+    level = _largest_verified_level(P, coarse)
     if level is None:
         raise ValueError("no level set of the Lyapunov-equation ellipse passes V̇ < 0; the linearisation is not usable here.")
     if not fine(P / level):  # the coarse check passed but the fine one did not: shrink the start
-        level = _largest_verified_level(f, c, P, fine, start=level)
+        level = _largest_verified_level(P, fine, start=level)
         if level is None:
             raise ValueError("no level set of the Lyapunov-equation ellipse passes verification.")
     A0 = P / level
@@ -263,7 +301,7 @@ def optimise_ellipse(
 
     def neg_area(x: Array) -> float:
         # the largest level of this shape with V̇ < 0 on every smaller level set
-        level = _largest_verified_level(f, c, _shape(x), coarse, start=start_level)
+        level = _largest_verified_level(_shape(x), coarse, start=start_level)
         return 0.0 if level is None else -math.pi * level
 
     start_level = level
@@ -274,22 +312,30 @@ def optimise_ellipse(
         method="Nelder-Mead",
         options={"xatol": 1e-4, "fatol": 1e-6 * abs(neg_area(x0)) + 1e-15, "maxiter": maxiter},
     )
-    best_level = _largest_verified_level(f, c, _shape(res.x), coarse, start=start_level)
+    if not res.success:
+        raise ValueError(f"the shape optimiser (Nelder-Mead) did not converge: {res.message} Raise `maxiter` (now {maxiter}).")
+    best_level = _largest_verified_level(_shape(res.x), coarse, start=start_level)
     A_opt = _shape(res.x) / best_level if best_level else A0
     if np.linalg.det(A_opt) > np.linalg.det(A0):
         A_opt = A0  # the optimiser made things worse: keep the verified start
-    ok, worst, n_checked = _verify(f, c, A_opt, n_verify, n_interior_angles, n_interior_radii, scale)
+    ok, worst, n_checked = _verify(f, c, A_opt, n_verify, n_interior_angles, n_interior_radii, scale, 0.0, excl)
     shrink = 1.0
     note = ""
+    fallback = None
     if not ok:
-        s = _largest_verified_level(f, c, A_opt, fine)
+        s = _largest_verified_level(A_opt, fine)
         if s is not None and math.pi / math.sqrt(np.linalg.det(A_opt / s)) > fixed_area:
             A_opt, shrink = A_opt / s, s
             note = f"; the optimised ellipse failed verification and was shrunk to level {s:.6g}"
         else:
-            A_opt, shrink = A0, float("nan")
+            A_opt, fallback = A0, "lyapunov-start"
             note = "; the optimised ellipse failed verification, so the verified Lyapunov-equation start is reported"
-        ok, worst, n_checked = _verify(f, c, A_opt, n_verify, n_interior_angles, n_interior_radii, scale)
+        ok, worst, n_checked = _verify(f, c, A_opt, n_verify, n_interior_angles, n_interior_radii, scale, 0.0, excl)
+    # exact local check: V̇ = wᵀ(AJ + JᵀA)w + O(|w|³) < 0 near the centre
+    local = float(np.max(np.linalg.eigvalsh(A_opt @ J + J.T @ A_opt)))
+    if local >= 0:
+        ok = False
+        note += f"; A J + J^T A is not negative definite (largest eigenvalue {local:.3g})"
     area = math.pi / math.sqrt(np.linalg.det(A_opt))
     return LyapunovEllipse(
         A=A_opt,
@@ -302,7 +348,7 @@ def optimise_ellipse(
         initial_A=A0,
         shrink_factor=shrink,
         message=f"Nelder-Mead over the shape ({res.nit} iterations): {res.message}{note}",
-        extra={"optimizer_converged": bool(res.success)},
+        extra={"optimizer_iterations": int(res.nit), "fallback": fallback, "local_check_eigenvalue": local},
     )
 
 
@@ -354,10 +400,16 @@ def leader_ellipse(params, kappa: float | None = None, *, equilibrium_index: int
     stable = _stable_equilibrium(params, kappa)
     if not 0 <= equilibrium_index < len(stable):
         raise ValueError(f"`equilibrium_index` must be in [0, {len(stable) - 1}], got {equilibrium_index}.")
+    from ..equilibria import equilibria
+    from .manifold import pursuer_singular_points
+
     eq = stable[equilibrium_index]
     f = leader_field(params, kappa)
     J = numeric_jacobian(lambda x: f(x[None, :])[0], eq.uv)
-    ell = optimise_ellipse(f, eq.uv, J, **options)
+    # the ellipse may contain neither another equilibrium nor the pursuer's singular point
+    others = [e.uv for e in equilibria(params, kappa) if abs(e.r - eq.r) > 1e-12 * max(1.0, eq.r)]
+    exclude = np.vstack([np.reshape(others, (-1, 2)), pursuer_singular_points(params, kappa)])
+    ell = optimise_ellipse(f, eq.uv, J, exclude=exclude, **options)
     extra = {**ell.extra, "equilibrium": {"r": eq.r, "psi": eq.psi, "u": eq.u, "v": eq.v, "pursuer_radius": eq.pursuer_radius}}
     if kappa is not None and not params.is_circle_law:
         extra["kappa"] = float(kappa)
@@ -383,10 +435,11 @@ def pi_roa_radius(ellipse: LyapunovEllipse) -> float:
         w = np.linalg.solve(L.T, np.array([math.cos(theta), math.sin(theta)]))
         return float(np.hypot(*(ellipse.center + w)))
 
-    thetas = np.linspace(0, 2 * np.pi, 4097)
+    thetas = np.linspace(0.0, 2.0 * np.pi, 4096, endpoint=False)
     d = np.array([dist(t) for t in thetas])
     i = int(np.argmin(d))
-    res = minimize_scalar(dist, bracket=(thetas[i - 1], thetas[i], thetas[(i + 1) % len(thetas)]), tol=1e-12)
+    step = thetas[1] - thetas[0]
+    res = minimize_scalar(dist, bounds=(thetas[i] - step, thetas[i] + step), method="bounded", options={"xatol": 1e-12})
     return float(min(res.fun, d[i]))
 
 
@@ -404,6 +457,7 @@ class KappaSweep:
     Attributes
     ----------
     kappas : ndarray (m,)
+        In (0, c].
     ellipses : tuple of LyapunovEllipse
         Ω0(κ) for each κ.
     psi0 : ndarray (m, p)
@@ -448,13 +502,17 @@ def kappa_upper_bound(params) -> float:
 
 
 def kappa_sweep(params, kappas: ArrayLike | int = 16, *, n_angles: int = 720, **options) -> KappaSweep:
-    """Ω0(κ) for κ on a grid in [0, c] (paper Fig 4) and the union Ŝ of the admitted starts.
+    """Ω0(κ) for κ on a grid in (0, c] (paper Fig 4) and the union Ŝ of the admitted starts.
 
-    ``kappas`` is a number of equally spaced κ in (0, c] or explicit values, each in
-    [0, c]; at κ = 0 every evader starts at the target, so the admitted set is the
-    single point, of zero measure.
+    ``kappas`` is a number (an int ≥ 2) of equally spaced κ in (0, c], or explicit
+    values, each in (0, c]. The paper restricts ψ0(0) to (−π/2, π/2) in R̄0(κ) but
+    then treats R(κ) as the whole circle r = κ; herdkit uses the whole circle.
+    The union's area ∫ 2π κ · (admitted fraction) dκ uses the trapezoid rule from
+    κ = 0 (where the circle, and so the arc, has length 0).
     """
     c = kappa_upper_bound(params)
+    if isinstance(n_angles, bool) or not isinstance(n_angles, (int, np.integer)) or n_angles < 8:
+        raise ValueError(f"`n_angles` must be an integer of at least 8, got {n_angles!r}.")
     if isinstance(kappas, (int, np.integer)) and not isinstance(kappas, bool):
         if kappas < 2:
             raise ValueError(f"`kappas` must be at least 2 grid points, got {kappas}.")
@@ -462,10 +520,10 @@ def kappa_sweep(params, kappas: ArrayLike | int = 16, *, n_angles: int = 720, **
     else:
         ks = np.asarray(kappas, dtype=float).ravel()
         if ks.size == 0 or not np.all(np.isfinite(ks)):
-            raise ValueError("`kappas` must be finite values.")
-        bad = ks[(ks < 0) | (ks > c)]
+            raise ValueError("`kappas` must be a count (int >= 2) or finite values.")
+        bad = ks[(ks <= 0) | (ks > c)]
         if bad.size:
-            raise ValueError(f"every kappa must lie in [0, c] = [0, {c:.6g}] (c = ln(2 k1^2 R^2)/(2 k1)); got {bad[0]:g}.")
+            raise ValueError(f"every kappa must lie in (0, c] = (0, {c:.6g}] (c = ln(2 k1^2 R^2)/(2 k1)); got {bad[0]:g}.")
         ks = np.sort(ks)
     psi0 = np.linspace(-np.pi, np.pi, n_angles, endpoint=False) + np.pi / n_angles
     ellipses, inside = [], []
@@ -476,5 +534,5 @@ def kappa_sweep(params, kappas: ArrayLike | int = 16, *, n_angles: int = 720, **
         inside.append(ell.contains(starts) if ell.verified else np.zeros(n_angles, bool))
     inside_arr = np.array(inside)
     arc = 2 * np.pi * inside_arr.mean(axis=1) * ks
-    area = float(np.trapezoid(arc, ks)) if ks.size > 1 else 0.0
+    area = float(np.trapezoid(np.concatenate([[0.0], arc]), np.concatenate([[0.0], ks])))
     return KappaSweep(params, ks, tuple(ellipses), np.tile(psi0, (ks.size, 1)), inside_arr, area)

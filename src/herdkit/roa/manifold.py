@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
 __all__ = [
+    "pursuer_singular_points",
     "ManifoldBranch",
     "ExactBasin",
     "stable_manifold",
@@ -102,6 +103,35 @@ class ExactBasin:
         if with_boundary:
             out["boundary"] = self.polygon.tolist()
         return out
+
+
+def pursuer_singular_points(params, kappa: float | None = None) -> Array:
+    """Points (u, 0) of the farthest evader's rotating frame where it sits on the pursuer.
+
+    There u = R e^{k1 (u − κ)}: u = R for the circle law; for the spiral law
+    g(u) = u − R e^{k1 (u − κ)} is concave, so there are 0, 1 or 2 positive roots.
+    Returns an array of shape (m, 2).
+    """
+    from scipy.optimize import brentq
+
+    if params.is_circle_law:
+        return np.array([[params.R, 0.0]])
+    k1, R, kap = params.k1, params.R, float(kappa)
+
+    def g(u: float) -> float:
+        return u - R * math.exp(min(k1 * (u - kap), 700.0))
+
+    u_top = kap + math.log(1.0 / (k1 * R)) / k1  # g'(u_top) = 0
+    if u_top <= 0.0 or g(u_top) < 0.0:
+        return np.zeros((0, 2))
+    if g(u_top) == 0.0:
+        return np.array([[u_top, 0.0]])
+    roots = [brentq(g, 0.0, u_top, xtol=1e-15)]
+    hi, step = u_top, max(1.0, u_top)
+    while g(hi + step) > 0.0:
+        step *= 2.0
+    roots.append(brentq(g, u_top, hi + step, xtol=1e-15))
+    return np.array([[r, 0.0] for r in roots])
 
 
 def polygon_area(polygon: ArrayLike) -> float:
@@ -212,9 +242,14 @@ def _basin_from_saddle(params, kappa, saddle_eq, stable_eq, **options) -> ExactB
     a, b = stable_manifold(f, saddle_eq.uv, J, pursuer_distance, **options)
     closed = a.end == "singularity" and b.end == "singularity"
     polygon = np.vstack([a.points[::-1], b.points[1:]])
+    tip = None
     if closed:
-        # close through the pursuer: both branches end beside it
-        tip = np.array([float(pursuer_radius(math.hypot(*a.points[-1]), params, k)), 0.0])
+        # both branches must end at the same singular point; close through it
+        singular = pursuer_singular_points(params, kappa)
+        ends = [int(np.argmin(np.hypot(*(singular - br.points[-1]).T))) for br in (a, b)]
+        closed = ends[0] == ends[1]
+        tip = singular[ends[0]]
+    if closed:
         polygon = np.vstack([tip, polygon, tip])
         area = polygon_area(polygon)
         origin_in = bool(points_in_polygon(np.zeros(2), polygon))
