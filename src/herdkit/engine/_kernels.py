@@ -627,14 +627,24 @@ BLOCK = 64
 
 
 @_jit
-def lanes_step(idx, t, u, v, fu, fv, hh, t_new, h_abs, un, vn, Ku, Kv, rej, fresh, nst, nrh, nrj, rtol, atol, kap, m):
+def lanes_step(idx, t, u, v, fu, fv, hh, t_new, h_abs, un, vn, Ku, Kv, RP, rej, fresh, nst, nrh, nrj, rtol, atol, kap,
+               m):
     """One step attempt (of size hh[l], to t_new[l]) for every active lane (idx[l] ≥ 0):
     the DOP853 stages with the lanes interleaved, then SciPy's accept/reject rule per
     lane. Accepted lanes get the new state and ``fresh`` set; rejected ones a smaller
-    h_abs and ``rej`` set. Same arithmetic as :func:`advance`, lane by lane."""
+    h_abs and ``rej`` set. Same arithmetic as :func:`advance`, lane by lane.
+
+    For followers the pursuer radius at the 12 stage times depends on time only, so
+    it is read from the table for all stages first (``RP``), off the stages' chain
+    of dependencies."""
+    table = m[0] == MODE_TABLE
     for l in range(idx.shape[0]):
         Ku[0, l] = fu[l]
         Kv[0, l] = fv[l]
+        if table and idx[l] >= 0:
+            for s in range(1, N_STAGES):
+                RP[s, l] = hermite_poly(t[l] + C[s] * hh[l], m[1], m[7])
+            RP[N_STAGES, l] = hermite_poly(t[l] + hh[l], m[1], m[7])
     for s in range(1, N_STAGES):
         for l in range(idx.shape[0]):
             if idx[l] >= 0:
@@ -644,7 +654,10 @@ def lanes_step(idx, t, u, v, fu, fv, hh, t_new, h_abs, un, vn, Ku, Kv, rej, fres
                     du += Ku[j, l] * A[s, j]
                     dv += Kv[j, l] * A[s, j]
                 h = hh[l]
-                Ku[s, l], Kv[s, l] = rhs(t[l] + C[s] * h, u[l] + du * h, v[l] + dv * h, kap[l], m)
+                if table:
+                    Ku[s, l], Kv[s, l] = rhs_rp(u[l] + du * h, v[l] + dv * h, RP[s, l], m)
+                else:
+                    Ku[s, l], Kv[s, l] = rhs(t[l] + C[s] * h, u[l] + du * h, v[l] + dv * h, kap[l], m)
     for l in range(idx.shape[0]):
         if idx[l] >= 0:
             bu = 0.0
@@ -655,7 +668,10 @@ def lanes_step(idx, t, u, v, fu, fv, hh, t_new, h_abs, un, vn, Ku, Kv, rej, fres
             h = hh[l]
             un[l] = u[l] + h * bu
             vn[l] = v[l] + h * bv
-            Ku[N_STAGES, l], Kv[N_STAGES, l] = rhs(t[l] + h, un[l], vn[l], kap[l], m)
+            if table:
+                Ku[N_STAGES, l], Kv[N_STAGES, l] = rhs_rp(un[l], vn[l], RP[N_STAGES, l], m)
+            else:
+                Ku[N_STAGES, l], Kv[N_STAGES, l] = rhs(t[l] + h, un[l], vn[l], kap[l], m)
     # phase 3: error norms, accept or reject
     for l in range(idx.shape[0]):
         if idx[l] < 0:
@@ -782,6 +798,7 @@ def outputs_block(a, b, u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m,
     fresh = np.zeros(L, dtype=np.bool_)
     nrj = np.zeros(L, dtype=np.int64)
     kap = np.full(L, kappa)
+    RP = np.zeros((N_STAGES + 1, L))
     n_out = t_out.shape[0]
     nxt = a
     for l in range(L):
@@ -851,8 +868,8 @@ def outputs_block(a, b, u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m,
         if n_active == 0:
             break
         # phases 2 and 3: the stages of all lanes interleaved, then accept or reject
-        lanes_step(idx, t, u, v, fu, fv, hh, t_new, h_abs, un, vn, Ku, Kv, rej, fresh, nst, nrh, nrj, rtol, atol,
-                   kap, m)
+        lanes_step(idx, t, u, v, fu, fv, hh, t_new, h_abs, un, vn, Ku, Kv, RP, rej, fresh, nst, nrh, nrj, rtol,
+                   atol, kap, m)
 
 
 @_pjit
