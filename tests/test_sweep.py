@@ -325,3 +325,15 @@ def test_parquet_table_equals_csv(tmp_path):
     assert table["r_star"] == ref.columns["r_star"].tolist()
     assert table["conditions_hold"] == ref.columns["conditions_hold"].tolist()
     assert table["kind"] == ref.columns["kind"].tolist()
+
+
+def test_a_killed_worker_process_is_survived(tmp_path, monkeypatch):
+    """A worker process dies mid-chunk (os._exit): its chunks are retried on a fresh pool, nothing is lost."""
+    ref = run_basin(SPIRAL, "follower", grid=8, tile=4, **W1)
+    hook(monkeypatch, exit_once=[3], marker_dir=str(tmp_path))
+    with make_executor("processes", workers=2) as ex:
+        res = run_basin(SPIRAL, "follower", grid=8, tile=4, executor=ex, store=tmp_path / "s", **W1)
+    assert_same_map(res, ref)
+    retried = res.info["run"]["retried"]
+    assert 3 in {r["chunk"] for r in retried} and all("BrokenProcessPool" in r["error"] for r in retried)
+    assert len(list((tmp_path / "s" / "chunks").glob("*.npz"))) == 4

@@ -105,3 +105,15 @@ def test_cli_unreachable_scheduler_is_one_sentence_exit_2(tmp_path):
     assert err.count("\n") == 0
     assert time.monotonic() - t0 < 30
     assert main(["sweep", "--scheduler", "localhost:8786", "--no-progress"]) == 2
+
+
+@pytest.mark.slow
+def test_a_killed_dask_worker_is_survived(tmp_path, monkeypatch):
+    """A Dask worker process dies mid-chunk: the nanny restarts it, the chunk runs again, same map."""
+    ref = run_basin(SPIRAL, "follower", grid=12, tile=4, **W1)
+    monkeypatch.setenv(TEST_HOOK_ENV, json.dumps({"exit_once": [3], "marker_dir": str(tmp_path)}))
+    with make_executor("dask", workers=2) as ex:
+        res = run_basin(SPIRAL, "follower", grid=12, tile=4, executor=ex, **W1)
+    for f in FIELDS:
+        np.testing.assert_array_equal(getattr(res, f), getattr(ref, f), err_msg=f)
+    assert (tmp_path / "exited-3").exists()

@@ -233,10 +233,11 @@ def run_basin(
     n = extra["n"]
     dtypes = {name: chunks[0][name].dtype for name in _ARRAYS}
     full = {name: np.empty((n, n), dtype=dtypes[name]) for name in _ARRAYS}
-    for item, arrays in zip(job.items, chunks):
+    for k, item in enumerate(job.items):
         (i0, i1), (j0, j1) = item["rows"], item["cols"]
         for name in _ARRAYS:
-            full[name][i0:i1, j0:j1] = arrays[name]
+            full[name][i0:i1, j0:j1] = chunks[k][name]
+        chunks[k] = None  # free tiles as they are copied (large maps)
     info = dict(extra["info"], executor=report.executor, tile=job.layout["tile"], run=report.to_dict())
     return BasinResult(
         case=case, params=params, kappa=extra["kappa"], psi0=extra["psi0"], extent=extra["ext"], x=extra["x"],

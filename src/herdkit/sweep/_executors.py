@@ -173,11 +173,18 @@ class ProcessExecutor(Executor):
         import multiprocessing as mp
 
         self.stop()
+        self._job = (task, context)
         self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"), initializer=_pool_init,
                                             initargs=(task, context))
 
     def submit(self, item):
-        return self._pool.submit(_pool_call, item, self.threads)
+        try:
+            return self._pool.submit(_pool_call, item, self.threads)
+        except cf.process.BrokenProcessPool:
+            # a worker died (killed, out of memory): its chunks failed and are being
+            # retried; give them a fresh pool
+            self.start(*self._job)
+            return self._pool.submit(_pool_call, item, self.threads)
 
     def wait_some(self, handles):
         done, _ = cf.wait(list(handles), return_when=cf.FIRST_COMPLETED)

@@ -19,7 +19,7 @@ __all__ = ["ChunkJob", "RunReport", "SweepError", "run_chunks", "TEST_HOOK_ENV"]
 TEST_HOOK_ENV = "HERDKIT_SWEEP_TEST_HOOK"
 """Fault injection for the tests (JSON): ``{"fail_once": [i, ...], "marker_dir": DIR}`` makes the
 task of chunk i raise once (a marker file remembers it across processes), ``{"fail_always": [i]}``
-on every attempt;
+on every attempt, ``{"exit_once": [i], "marker_dir": DIR}`` kills the worker process running it once;
 ``{"interrupt_after": k}`` raises KeyboardInterrupt in the client after k chunks were computed."""
 
 
@@ -96,6 +96,11 @@ def maybe_inject_failure(index: int) -> None:
     hook = _hook()
     if index in hook.get("fail_always", ()):
         raise RuntimeError(f"injected permanent failure of chunk {index}")
+    if index in hook.get("exit_once", ()):  # the worker process dies, as if killed
+        marker = os.path.join(hook["marker_dir"], f"exited-{index}")
+        if not os.path.exists(marker):
+            open(marker, "w").close()
+            os._exit(17)
     if index in hook.get("fail_once", ()):
         marker = os.path.join(hook["marker_dir"], f"failed-{index}")
         if not os.path.exists(marker):
