@@ -1,7 +1,7 @@
 """``herdkit reproduce``: outputs, bad input (one sentence, exit 2, nothing written)."""
 
 import json
-import os
+import math
 
 import pytest
 
@@ -36,6 +36,12 @@ def test_reproduce_writes_figures_numbers_and_reports(produced):
         assert im.n_frames == 30  # quick
     doc = json.loads((produced / "numbers.json").read_text())
     assert doc["quality"] == "quick"
+    import herdkit as hk
+
+    eq = hk.equilibria(hk.HerdingParams(1.0, 2.0, 2.0, 1.0), kappa=math.hypot(0.7071, 0.7071))[0]
+    by_id = {n["id"]: n for n in doc["numbers"]}
+    assert by_id["fig5.r_star"]["herdkit"] == eq.r and by_id["fig9.psi_star"]["herdkit"] == eq.psi
+    assert by_id["fig9.psi_star"]["verdict"] == "differs" and by_id["fig5.R_star"]["verdict"] == "reproduced"
     assert {n["verdict"] for n in doc["numbers"]} <= {"reproduced", "differs"}
     assert doc["figures"]["fig5"] == {"png": "figures/fig5.png", "svg": "figures/fig5.svg"}
     assert set(doc["figures"]) == {"cubic", "fig5", "fig8"}

@@ -157,7 +157,7 @@ def paper_numbers(quality: str = "default") -> list[PaperNumber]:
     eq_k1 = equilibria(p, kappa=1.0)[0]
     out.append(_stated(
         "fig9.psi_star", where, "common psi* of both evaders", "1.1728", eq.psi, simulated=float(tr.final_psi[0]),
-        source=src + ".psi", figures=["fig9"], errata="E1",
+        source=src + ".psi", figures=["fig8", "fig9"], errata="E1",
         reason_if_differs=(
             f"herdkit gives psi* = {eq.psi:.6f} (simulation {tr.final_psi[0]:.6f}, both evaders; kappa = 1 exactly gives "
             f"{eq_k1.psi:.6f}); r* and R* agree to the printed digits, psi* does not. Not a kappa-rounding effect: "
