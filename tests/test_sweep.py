@@ -337,3 +337,26 @@ def test_a_killed_worker_process_is_survived(tmp_path, monkeypatch):
     retried = res.info["run"]["retried"]
     assert 3 in {r["chunk"] for r in retried} and all("BrokenProcessPool" in r["error"] for r in retried)
     assert len(list((tmp_path / "s" / "chunks").glob("*.npz"))) == 4
+
+
+def test_basin_cli_helpers_give_the_one_shot_map(tmp_path):
+    """What `herdkit basin --store/--resume/--processes/--dask` will call (herdkit.cli.sweep helpers)."""
+    from herdkit.cli._common import HerdkitParser
+    from herdkit.cli.sweep import add_basin_scale_arguments, run_basin_from_args, wants_scale_out
+
+    parser = HerdkitParser(prog="basin")
+    add_basin_scale_arguments(parser)
+    base = dict(case="follower", kappa=1.0, psi0=None, t_final=100.0, rtol=1e-8, atol=1e-10, settle_tol=None,
+                workers=None, no_progress=True)
+    args = parser.parse_args(["--store", str(tmp_path / "s"), "--tile", "5"])
+    vars(args).update(base)
+    assert wants_scale_out(args) and not wants_scale_out(parser.parse_args([]))
+    res = run_basin_from_args(args, SPIRAL, grid=12, extent=W1["extent"])
+    assert_same_map(res, hk.basin(SPIRAL, "follower", grid=12, **W1))
+    with pytest.raises(ValueError, match="already holds 9 of 9 chunks of this sweep; pass resume"):
+        run_basin_from_args(args, SPIRAL, grid=12, extent=W1["extent"])
+    args.resume = True
+    assert run_basin_from_args(args, SPIRAL, grid=12, extent=W1["extent"]).info["run"]["reused"] == 9
+    args.kappa = 1.1
+    with pytest.raises(ValueError, match=r"differs in kappa"):
+        run_basin_from_args(args, SPIRAL, grid=12, extent=W1["extent"])

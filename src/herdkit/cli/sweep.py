@@ -61,6 +61,52 @@ def executor_from_args(args: argparse.Namespace, *, threads: int | None = None):
     return make_executor("serial", threads=threads)
 
 
+def add_basin_scale_arguments(parser: argparse.ArgumentParser) -> None:
+    """For ``herdkit basin``: the scale-out options with ``--store DIR`` and ``--tile N``."""
+    add_scale_arguments(parser, store_option="--store")
+    from ..sweep import DEFAULT_TILE
+
+    parser.add_argument("--tile", type=positive_int, default=DEFAULT_TILE, metavar="T",
+                        help=f"with a store or executor: cells per tile side, one chunk per tile (default {DEFAULT_TILE})")
+
+
+def wants_scale_out(args: argparse.Namespace) -> bool:
+    """True when the options ask for tiles (an executor other than in-process, or a store)."""
+    return bool(args.dask or args.scheduler or args.processes or getattr(args, "store", None) is not None)
+
+
+def run_basin_from_args(args: argparse.Namespace, params, *, grid: int, extent=None):
+    """``herdkit basin`` with --dask/--scheduler/--processes/--store/--resume: :func:`herdkit.sweep.run_basin`.
+
+    Reads the basin options ``case, kappa, psi0, t_final, rtol, atol, settle_tol,
+    workers, no_progress`` from ``args`` (``--workers`` = Numba threads per tile).
+    Returns the BasinResult (the same map as ``herdkit.basin``).
+    """
+    from ..sweep import ChunkStore, SweepError, basin_job, run_basin
+
+    if args.resume and getattr(args, "store", None) is None:
+        raise ValueError("`--resume` needs `--store DIR` (the store to continue).")
+    options = dict(kappa=args.kappa, psi0=0.0 if args.psi0 is None else args.psi0, grid=grid, extent=extent,
+                   t_final=args.t_final, rtol=args.rtol, atol=args.atol, settle_tol=args.settle_tol, tile=args.tile)
+    if args.store is not None:  # refuse a store of another map before starting a cluster
+        job, _ = basin_job(params, args.case, **options)
+        ChunkStore.open(args.store, kind=job.kind, spec=job.spec, layout=job.layout, n_chunks=len(job.items),
+                        resume=args.resume, argument="--store")
+    executor = executor_from_args(args, threads=args.workers)
+    try:
+        return run_basin(params, args.case, **options, store=args.store, resume=True, executor=executor,
+                         retries=args.retries, progress=not args.no_progress)
+    except SweepError as exc:
+        raise ValueError(str(exc)) from None
+    except KeyboardInterrupt:
+        if args.store is not None:
+            print(f"herdkit basin: interrupted; the finished tiles are saved in {str(args.store)!r}, "
+                  f"rerun the same command with --resume to compute only the rest.", file=sys.stderr)
+        raise
+    finally:
+        executor.close()
+
+
 def register(sub) -> None:
     p = sub.add_parser(
         "sweep",

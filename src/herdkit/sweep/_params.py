@@ -364,7 +364,7 @@ def parameter_sweep(
     --------
     >>> from herdkit.sweep import parameter_sweep
     >>> res = parameter_sweep(omega="1:3:3", R=2.0, k1=1.0, kappa=1.0)
-    >>> res.swept, [round(r, 4) for r in res.columns["r_star"]]
+    >>> res.swept, [round(r, 4) for r in res.columns["r_star"].tolist()]
     (['omega'], [0.645, 0.4458, 0.3464])
     """
     t0 = time.perf_counter()
