@@ -360,3 +360,24 @@ def test_basin_cli_helpers_give_the_one_shot_map(tmp_path):
     args.kappa = 1.1
     with pytest.raises(ValueError, match=r"differs in kappa"):
         run_basin_from_args(args, SPIRAL, grid=12, extent=W1["extent"])
+
+
+def test_monte_carlo_flocks_resume_and_match_direct_simulation(tmp_path, monkeypatch):
+    from herdkit.engine import simulate_flock
+    from herdkit.sweep import random_flock, run_flocks
+
+    opts = dict(radius=1.2, seed=7, t_final=60.0)
+    hook(monkeypatch, interrupt_after=2)
+    with pytest.raises(KeyboardInterrupt):
+        run_flocks(SPIRAL, 5, 6, store=tmp_path / "s", **opts)
+    monkeypatch.delenv(TEST_HOOK_ENV)
+    ens = run_flocks(SPIRAL, 5, 6, store=tmp_path / "s", resume=True, **opts)
+    assert (ens.info["run"]["computed"], ens.info["run"]["reused"]) == (3, 2)
+    assert ens.final_uv.shape == (5, 6, 2) and ens.status.shape == (5, 6)
+    direct = simulate_flock(SPIRAL, random_flock(6, 1.2, 7, 3), np.array([60.0]), store=1)
+    np.testing.assert_array_equal(ens.final_uv[3], direct.final_uv)
+    assert ens.kappa[3] == direct.kappa
+    eq = hk.equilibria(SPIRAL, kappa=direct.kappa)[0]
+    np.testing.assert_array_equal(ens.distance[3], np.hypot(*(direct.final_uv - eq.uv).T))
+    assert 0.0 <= ens.converged_fraction() <= 1.0
+    assert not np.array_equal(ens.final_uv[0], ens.final_uv[1])  # flocks differ

@@ -5,6 +5,7 @@
   resumes.
 * :func:`parameter_sweep` — equilibria, stability, conditions and optionally basin
   fractions and Lyapunov ellipses over a grid of (k, ω, R, k1, κ) → :class:`SweepResult`.
+* :func:`run_flocks` — Monte Carlo: many seeded random flocks simulated by the engine.
 * :func:`make_executor` — where chunks run; :class:`ChunkStore` — the store;
   :func:`run_chunks` — the driver (retries, progress) for any :class:`ChunkJob`.
 
@@ -44,6 +45,7 @@ from ._executors import (
 )
 from ._run import ChunkJob, RunReport, SweepError, run_chunks
 from ._store import ChunkStore
+from ._flocks import FlockEnsemble, random_flock, run_flocks
 from ._params import AXES, SweepResult, parameter_sweep, parse_grid, sweep_job
 
 __all__ = [
@@ -67,4 +69,7 @@ __all__ = [
     "parse_grid",
     "sweep_job",
     "AXES",
+    "run_flocks",
+    "FlockEnsemble",
+    "random_flock",
 ]
