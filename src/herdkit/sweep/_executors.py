@@ -252,10 +252,15 @@ class DaskExecutor(Executor):
             import logging
 
             logging.getLogger("distributed").setLevel(logging.WARNING)
-            self._cluster = distributed.LocalCluster(
-                n_workers=n, threads_per_worker=1, processes=processes, host="127.0.0.1",
-                protocol="tcp", dashboard_address="127.0.0.1:0", silence_logs=logging.WARNING,
-            )
+            import dask
+
+            # Dask's statistical profiler samples worker stacks every 10 ms: measurable
+            # CPU next to compiled chunks that run for seconds, and no use here
+            with dask.config.set({"distributed.worker.profile.enabled": False}):
+                self._cluster = distributed.LocalCluster(
+                    n_workers=n, threads_per_worker=1, processes=processes, host="127.0.0.1",
+                    protocol="tcp", dashboard_address="127.0.0.1:0", silence_logs=logging.WARNING,
+                )
             address = self._cluster.scheduler_address
         else:
             if not isinstance(scheduler, str) or "://" not in scheduler:
