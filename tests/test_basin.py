@@ -158,3 +158,14 @@ def test_follower_of_an_unsettled_leader_is_never_guessed():
     assert res.info["leader_settle_time"] is None
     assert set(np.unique(res.labels).tolist()) <= {-1, -2}
     assert np.any(res.labels == -1) and res.fraction == 0.0
+
+
+def test_cli_tiled_store_gives_the_same_map(tmp_path, capsys):
+    """--store (herdkit.sweep tiles, resumable) computes the same labels as the in-process run."""
+    common = ["basin", "--kappa", "1", "--grid", "8", "--extent", "-2", "2", "-2", "2", "--no-progress"]
+    assert main([*common, "--out", str(tmp_path / "a.npz")]) == 0
+    assert main([*common, "--store", str(tmp_path / "store"), "--tile", "4", "--out", str(tmp_path / "b.npz")]) == 0
+    capsys.readouterr()
+    a, b = BasinResult.load(tmp_path / "a.npz"), BasinResult.load(tmp_path / "b.npz")
+    np.testing.assert_array_equal(a.labels, b.labels)
+    np.testing.assert_array_equal(a.times, b.times)

@@ -51,6 +51,9 @@ def register(sub) -> None:
     p.add_argument("--plot", type=Path, metavar="F.png", help="draw the map")
     p.add_argument("--json", action="store_true", help="print one JSON object (fraction, area, counts, seconds)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    from .sweep import add_basin_scale_arguments  # --processes/--dask/--scheduler/--store/--resume/--tile
+
+    add_basin_scale_arguments(p)
     p.set_defaults(run=run)
 
 
@@ -78,6 +81,11 @@ def run(args: argparse.Namespace) -> int:
     if args.plot is not None:
         check_writable(args.plot, argument="--plot", suffixes=PLOT_SUFFIXES)
 
+    from .sweep import run_basin_from_args, wants_scale_out
+
+    if wants_scale_out(args):  # tiles on an executor and/or a resumable store (herdkit.sweep)
+        res = run_basin_from_args(args, params, grid=n, extent=extent)
+        return _finish(res, args, n)
     bar = None
     progress = None
     if not args.no_progress:
@@ -104,6 +112,10 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
+    return _finish(res, args, n)
+
+
+def _finish(res, args: argparse.Namespace, n: int) -> int:
     if args.out is not None:
         res.save(args.out, command=current_command())
     if args.plot is not None:
