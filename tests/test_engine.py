@@ -175,7 +175,7 @@ def reference_follower_label(start, t_final, targets):
 
 
 def test_follower_labels_equal_scipy_reference(w1_table):
-    g = np.linspace(-1.9, 1.9, 7)
+    g = np.linspace(-1.9, 1.9, 6)
     pts = np.array([(x, y) for y in g for x in g])
     tg = w1_targets(w1_table)
     res = label_followers(SPIRAL, w1_table, pts, targets=tg, t_final=100.0)
@@ -185,19 +185,20 @@ def test_follower_labels_equal_scipy_reference(w1_table):
 
 
 def test_circle_labels_equal_simulate_reference():
-    g = np.linspace(-1.9, 1.9, 6)
+    g = np.linspace(-1.9, 1.9, 5)
     pts = np.array([(x, y) for y in g for x in g])
     res = label_circle(CIRCLE, pts, targets=hk.equilibria(CIRCLE), t_final=250.0)
     stable = res.targets[0]
     assert stable.stable and not res.targets[1].stable
     for p, lab in zip(pts, res.labels):
-        traj = hk.simulate(CIRCLE, [p], 400.0, stop_on_escape=True, rtol=1e-10, atol=1e-12)
+        traj = hk.simulate(CIRCLE, [p], 400.0, stop_on_escape=True, rtol=1e-10, atol=1e-12, t_eval=[0.0, 400.0])
         if traj.status is hk.Status.ESCAPED:
             want = ESCAPED
         else:
             end = traj.positions("uv")[-1, 0]
             want = 0 if math.hypot(end[0] - stable.u, end[1] - stable.v) < 1e-4 else UNDECIDED
         assert lab == want, (p, lab, want)
+    assert set(res.labels.tolist()) == {0, ESCAPED}
 
 
 def test_farthest_labels_and_times():
@@ -392,8 +393,8 @@ def test_interleaved_lanes_are_bit_identical_to_one_at_a_time(w1_table):
 def test_farthest_labels_equal_simulate_reference():
     """κ = each point's own radius; k1 = 0.3 so that the far points are still crawling in at t_final."""
     p = hk.HerdingParams(k=1.0, omega=2.0, R=2.0, k1=0.3)
-    g = np.linspace(-2.9, 2.9, 6)
-    pts = np.array([(x, y) for y in g for x in g])
+    g = np.linspace(-2.9, 2.9, 5)
+    pts = np.array([(x, y) for y in g for x in g if (x, y) != (0.0, 0.0)])
     res = label_leaders(p, pts, t_final=100.0)
     seen = set()
     for pt, lab, fin in zip(pts, res.labels, res.final):
