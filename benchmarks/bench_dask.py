@@ -79,12 +79,13 @@ def main() -> int:
             times[f"dask{workers}"] = time.perf_counter() - t1
             w1 = ex.client.run(time.process_time)
             # CPU of the workers (engine + Dask's threads) and of the client (leader table, assembly)
-            cpu[f"dask{workers}"] = sum(w1[k] - w0[k] for k in w1) + time.process_time() - c1
+            client_cpu = time.process_time() - c1
+            cpu[f"dask{workers}"] = sum(w1[k] - w0[k] for k in w1) + client_cpu
         finally:
             ex.close()
         results[f"dask{workers}"] = res
         print(f"  dask LocalCluster, {workers} worker(s) x 1 thread: {times[f'dask{workers}']:.2f} s, "
-              f"CPU {cpu[f'dask{workers}']:.2f} s "
+              f"CPU {cpu[f'dask{workers}']:.2f} s of which client {client_cpu:.2f} s "
               f"(+ {startup:.2f} s cluster start-up, {warmup:.2f} s worker warm-up; load average now "
               f"{os.getloadavg()[0]:.2f})", flush=True)
 

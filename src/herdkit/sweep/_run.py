@@ -7,7 +7,7 @@ import os
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any, Callable
 
 import numpy as np
 
@@ -220,8 +220,3 @@ def run_chunks(
         )
     return results, report  # type: ignore[return-value]
 
-
-def check_no_unknown(options: dict, allowed: Sequence[str], where: str) -> None:
-    unknown = sorted(set(options) - set(allowed))
-    if unknown:
-        raise TypeError(f"{where} got unexpected keyword argument(s): {', '.join(unknown)}.")
