@@ -351,6 +351,11 @@ def test_basin_cli_helpers_give_the_one_shot_map(tmp_path):
     args = parser.parse_args(["--store", str(tmp_path / "s"), "--tile", "5"])
     vars(args).update(base)
     assert wants_scale_out(args) and not wants_scale_out(parser.parse_args([]))
+    lone = parser.parse_args(["--resume"])
+    vars(lone).update(base)
+    assert wants_scale_out(lone)
+    with pytest.raises(ValueError, match="`--resume` needs `--store DIR`"):
+        run_basin_from_args(lone, SPIRAL, grid=12, extent=W1["extent"])
     res = run_basin_from_args(args, SPIRAL, grid=12, extent=W1["extent"])
     assert_same_map(res, hk.basin(SPIRAL, "follower", grid=12, **W1))
     with pytest.raises(ValueError, match="already holds 9 of 9 chunks of this sweep; pass resume"):

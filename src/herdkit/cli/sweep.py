@@ -71,8 +71,10 @@ def add_basin_scale_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def wants_scale_out(args: argparse.Namespace) -> bool:
-    """True when the options ask for tiles (an executor other than in-process, or a store)."""
-    return bool(args.dask or args.scheduler or args.processes or getattr(args, "store", None) is not None)
+    """True when the options ask for tiles (an executor other than in-process, a store, or --resume,
+    which :func:`run_basin_from_args` refuses without a store rather than ignore)."""
+    return bool(args.dask or args.scheduler or args.processes or args.resume
+                or getattr(args, "store", None) is not None)
 
 
 def run_basin_from_args(args: argparse.Namespace, params, *, grid: int, extent=None):
