@@ -1,20 +1,18 @@
 #!/usr/bin/env python3
-"""Regenerate the README gallery and the paper-vs-herdkit table, and sync the packaged errata.
+"""Regenerate the README gallery and the paper-vs-herdkit table.
 
     python scripts/make_gallery.py            # default quality, a few minutes on 2 cores
     python scripts/make_gallery.py --quick    # coarse, for a fast look
 
 Runs ``herdkit reproduce`` into a temporary folder, writes small PNGs to
 ``docs/gallery/``, rewrites the README between the ``<!-- gallery:start/end -->`` and
-``<!-- numbers:start/end -->`` markers, and copies ``docs/errata.md`` to
-``src/herdkit/paper/errata.md`` (the copy a non-editable install reads).
+``<!-- numbers:start/end -->`` markers.
 """
 
 from __future__ import annotations
 
 import argparse
 import re
-import shutil
 import sys
 import tempfile
 from pathlib import Path
@@ -61,7 +59,6 @@ def main(argv=None) -> int:
     from herdkit.paper import FIGURES
     from herdkit.paper.reproduce import reproduce
 
-    shutil.copyfile(ROOT / "docs" / "errata.md", ROOT / "src" / "herdkit" / "paper" / "errata.md")
     with tempfile.TemporaryDirectory() as tmp:
         res = reproduce(Path(tmp) / "paper", quality="quick" if args.quick else "default",
                         command="python scripts/make_gallery.py" + (" --quick" if args.quick else ""))

@@ -198,16 +198,11 @@ def test_fig4_and_fig12_draw_the_roa_library_results():
     assert np.allclose(np.einsum("ni,ij,nj->n", w, ell.A, w), 1.0)  # the drawn curve is Ω_s's boundary
 
 
-def test_packaged_errata_is_docs_errata():
-    """A non-editable install reads src/herdkit/paper/errata.md; it must be docs/errata.md."""
+def test_report_reads_docs_errata():
+    """Editable or not, the report's errata are docs/errata.md (the wheel force-includes it)."""
     from pathlib import Path
 
-    import herdkit.paper
+    from herdkit.paper.report import errata_text
 
-    packaged = Path(herdkit.paper.__file__).with_name("errata.md")
     docs = Path(__file__).resolve().parents[1] / "docs" / "errata.md"
-    assert packaged.is_file(), "src/herdkit/paper/errata.md is missing from the package"
-    assert packaged.read_text(encoding="utf-8") == docs.read_text(encoding="utf-8"), (
-        "src/herdkit/paper/errata.md differs from docs/errata.md: run python scripts/make_gallery.py "
-        "(or copy docs/errata.md there)"
-    )
+    assert errata_text() == docs.read_text(encoding="utf-8")

@@ -252,7 +252,7 @@ def paper_numbers(quality: str = "default") -> list[PaperNumber]:
     out.append(_formula(
         "cubic.max", "Lemma 19 proof", "y(-R/sqrt 3) (R = 2, k = 1, omega = 2)", "4R^3/(3 sqrt 3) + k/omega",
         4 * R**3 / (3 * math.sqrt(3.0)) + q, cv["max"], source="cubic_residual at the numerical maximum", figures=["cubic"],
-        errata="new",
+        errata="E15",
         reason_if_differs=(
             "y(-R/sqrt 3) = -R^3/(3 sqrt 3) + R^3/sqrt 3 + k/omega = 2R^3/(3 sqrt 3) + k/omega "
             f"= {2 * R**3 / (3 * math.sqrt(3.0)) + q:.6f}; the printed 4R^3/(3 sqrt 3) is a slip. The conclusion "

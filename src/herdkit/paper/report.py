@@ -19,7 +19,8 @@ __all__ = ["errata_text", "write_report_md", "write_report_html", "markdown_to_h
 
 
 def errata_text() -> str:
-    """``docs/errata.md``: from the source tree when herdkit runs from a checkout, else the packaged copy."""
+    """``docs/errata.md``: from the source tree when herdkit runs from a checkout, else the copy
+    the wheel carries (``pyproject.toml`` force-includes it as ``herdkit/paper/errata.md``)."""
     here = Path(__file__).resolve().parent
     checkout = here.parents[2] / "docs" / "errata.md"  # src/herdkit/paper -> repo root
     if checkout.is_file():
