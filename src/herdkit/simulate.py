@@ -18,12 +18,22 @@ from .dynamics import pursuer_radius, pursuer_xy, radial_velocity, rhs_uv, rhs_x
 from .params import HerdingParams, as_flock, kappa_of, leader_of
 from .trajectory import Event, Status, Trajectory
 
-__all__ = ["simulate", "DEFAULT_SAMPLES", "escape_bound"]
+__all__ = ["simulate", "DEFAULT_SAMPLES", "escape_bound", "default_collision_distance"]
 
 DEFAULT_SAMPLES = 1001
 """Number of uniform output samples on [0, t_final] when ``t_eval`` is not given."""
 
 _METHODS = ("DOP853", "RK45", "RK23", "Radau", "BDF", "LSODA")
+
+
+def default_collision_distance(params: HerdingParams) -> float:
+    """10⁻³ · R: closer than this to the pursuer an evader has collided (the model is singular there).
+
+    The approach to a collision is a finite-time singularity (d³ ∝ t* − t), so much
+    smaller distances fall below the time resolution of double precision. The
+    reference path and the engine share this default.
+    """
+    return 1e-3 * params.R
 
 
 def escape_bound(params: HerdingParams, evaders: ArrayLike, escape_radius: float | None = None) -> tuple[float, str]:
@@ -135,7 +145,7 @@ def simulate(
     atol = _positive("atol", atol)
     if max_step != np.inf:
         max_step = _positive("max_step", max_step)
-    delta = 1e-3 * params.R if collision_distance is None else _positive("collision_distance", collision_distance)
+    delta = default_collision_distance(params) if collision_distance is None else _positive("collision_distance", collision_distance)
     if t_eval is None:
         samples = np.linspace(0.0, t_final, DEFAULT_SAMPLES)
     else:

@@ -13,6 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..dynamics import pursuer_radius, radial_velocity, rhs_uv
 from ..params import HerdingParams
+from ..simulate import default_collision_distance
 from . import _kernels as K
 
 __all__ = [
@@ -270,7 +271,7 @@ def leader_table(
     grid = np.arange(n) * dt
     grid[-1] = t_final
     settle_tol = 1e-3 * params.R if settle_tol is None else float(settle_tol)
-    delta = 1e-6 * params.R if collision_distance is None else float(collision_distance)
+    delta = default_collision_distance(params) if collision_distance is None else float(collision_distance)
     esc = 10.0 * max(params.R, kappa) if escape_radius is None else float(escape_radius)
     if params.is_circle_law:
         esc = min(esc, params.R)

@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import frames
+from ..simulate import default_collision_distance
 from ..params import HerdingParams, as_flock, kappa_of, leader_of
 from .batch import circle_model, leader_table, run_outputs, table_model
 
@@ -110,7 +111,7 @@ def simulate_flock(
     t_final = float(t_out[-1])
     leader = leader_of(flock)
     kappa = kappa_of(flock)
-    delta = 1e-6 * params.R if collision_distance is None else float(collision_distance)
+    delta = default_collision_distance(params) if collision_distance is None else float(collision_distance)
     esc = 10.0 * max(params.R, kappa) if escape_radius is None else float(escape_radius)
     if params.is_circle_law and escape_radius is None:
         esc = params.R

@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..params import HerdingParams
+from ..simulate import default_collision_distance
 from . import _kernels as K
 from .batch import (
     LeaderTable,
@@ -221,7 +222,7 @@ def label_circle(
         raise ValueError("label_circle needs the circle law (k1 = 0).")
     pts = as_points(points)
     tol = 1e-3 * params.R if settle_tol is None else float(settle_tol)
-    delta = 1e-6 * params.R if collision_distance is None else float(collision_distance)
+    delta = default_collision_distance(params) if collision_distance is None else float(collision_distance)
     tg = _certified(params, targets, lambda u, v: certify_target(params, u, v, rp=params.R, tol=tol))
     t0 = time.perf_counter()
     raw = run_label(pts[:, 0], pts[:, 1], 0.0, model=circle_model(params), t_final=t_final, rtol=rtol, atol=atol,
@@ -258,7 +259,7 @@ def label_followers(
     if t_final > table.t[-1] * (1 + 1e-12):
         raise ValueError(f"`t_final` = {t_final:g} exceeds the leader table's end {table.t[-1]:g}.")
     tol = 1e-3 * params.R if settle_tol is None else float(settle_tol)
-    delta = 1e-6 * params.R if collision_distance is None else float(collision_distance)
+    delta = default_collision_distance(params) if collision_distance is None else float(collision_distance)
     if escape_radius is None:
         escape_radius = 10.0 * max(params.R, table.kappa, float(np.max(np.hypot(pts[:, 0], pts[:, 1]))))
     if table.settled:
@@ -305,7 +306,7 @@ def label_leaders(
     n = pts.shape[0]
     kap = np.hypot(pts[:, 0], pts[:, 1]) if kappa is None else np.broadcast_to(np.asarray(kappa, float), (n,))
     tol = 1e-3 * params.R if settle_tol is None else float(settle_tol)
-    delta = 1e-6 * params.R if collision_distance is None else float(collision_distance)
+    delta = default_collision_distance(params) if collision_distance is None else float(collision_distance)
     if escape_radius is None:
         esc = 10.0 * np.maximum(params.R, kap)
     else:

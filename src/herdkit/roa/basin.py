@@ -347,7 +347,7 @@ def basin(
     settle_tol : float, optional
         Distance to a certified stable equilibrium that counts as settled (default 1e-3·R).
     collision_distance : float, optional
-        Closer than this to the pursuer counts as collided (default 1e-6·R).
+        Closer than this to the pursuer counts as collided (default 1e-3·R, as in ``simulate``).
     workers : int, optional
         Threads (default: all that Numba may use).
     progress : callable, optional
