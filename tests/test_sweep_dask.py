@@ -69,7 +69,7 @@ def test_resume_on_a_running_scheduler(threaded_cluster, tmp_path, monkeypatch):
     monkeypatch.delenv(TEST_HOOK_ENV)
     assert len(list((store / "chunks").glob("*.npz"))) == 4
     address = threaded_cluster.client.scheduler.address
-    with make_executor(scheduler=address) as ex:
+    with make_executor(scheduler=address, connect_timeout=30.0) as ex:
         res = run_basin(SPIRAL, "follower", grid=12, tile=4, executor=ex, store=store, resume=True, **W1)
     assert (res.info["run"]["computed"], res.info["run"]["reused"]) == (5, 4)
     for f in FIELDS:
@@ -79,7 +79,7 @@ def test_resume_on_a_running_scheduler(threaded_cluster, tmp_path, monkeypatch):
 def test_cli_sweep_on_a_scheduler(threaded_cluster, tmp_path, capsys):
     address = threaded_cluster.client.scheduler.address
     table = tmp_path / "t.csv"
-    assert main(["sweep", "--omega", "1,2", "--R", "2", "--scheduler", address, "--table", str(table),
+    assert main(["sweep", "--omega", "1,2", "--R", "2", "--scheduler", address, "--connect-timeout", "30", "--table", str(table),
                  "--no-progress"]) == 0
     assert f"on dask ({address}" in capsys.readouterr().out
     assert table.read_text().count("\n") == 3
