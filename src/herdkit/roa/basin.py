@@ -32,6 +32,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .._io import load_npz_with_sidecar, save_npz_with_sidecar
+from .._validate import real as _finite
 from ..params import HerdingParams
 
 # Label values of herdkit.engine.labels (the engine, and Numba, load on first use).
@@ -48,15 +49,6 @@ MAX_GRID_BYTES = 8 * 1024**3
 
 def grid_memory_bytes(n: int) -> int:
     return int(n) * int(n) * BYTES_PER_CELL
-
-
-def _finite(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"`{name}` must be a real number, got {type(value).__name__}.")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"`{name}` must be finite, got {value}.")
-    return value
 
 
 def check_grid(grid: Any) -> int:
@@ -311,6 +303,44 @@ def _targets_follower(params: HerdingParams, kappa: float, table) -> tuple[list,
     return list(guesses), r_leader
 
 
+def check_basin_arguments(params, case, *, kappa, psi0, grid, extent, t_final, rtol, atol, settle_tol):
+    """Validate :func:`basin`'s arguments (shared with the tiled ``herdkit.sweep.run_basin``).
+
+    Returns ``(n, extent, t_final, rtol, atol, kappa, psi0, settle_tol)`` normalised;
+    raises TypeError/ValueError with one sentence naming the argument.
+    """
+    if not isinstance(params, HerdingParams):
+        raise TypeError(f"`params` must be a HerdingParams, got {type(params).__name__}.")
+    if case not in CASES:
+        raise ValueError(f"`case` must be one of {', '.join(CASES)}, got {case!r}.")
+    n = check_grid(grid)
+    ext = check_extent((-params.R, params.R, -params.R, params.R) if extent is None else extent)
+    t_final = _finite("t_final", t_final)
+    if t_final <= 0:
+        raise ValueError(f"`t_final` must be positive, got {t_final:g}.")
+    for name, val in (("rtol", rtol), ("atol", atol)):
+        if _finite(name, val) <= 0:
+            raise ValueError(f"`{name}` must be positive, got {val:g}.")
+    if case == "follower":
+        if kappa is None:
+            raise ValueError("the follower case needs the leader's start: give `kappa` (its radius κ > 0) and `psi0`.")
+        kappa = _finite("kappa", kappa)
+        if kappa <= 0:
+            raise ValueError(f"`kappa` must be positive (the leader's initial radius), got {kappa:g}.")
+        psi0 = _finite("psi0", psi0)
+    else:
+        if kappa is not None:
+            raise ValueError(f"`kappa` only applies to the follower case; in the {case} case "
+                             + ("each point's own radius is κ." if case == "farthest" else "κ plays no role."))
+        kappa, psi0 = None, None
+    if case == "circle" and not params.is_circle_law:
+        raise ValueError(f"the circle case is the circle law: give k1 = 0 (got k1 = {params.k1:g}).")
+    if case != "circle" and params.is_circle_law:
+        raise ValueError(f"the {case} case needs the spiral law (k1 > 0); for k1 = 0 use case 'circle'.")
+    tol = 1e-3 * params.R if settle_tol is None else _finite("settle_tol", settle_tol)
+    return n, ext, t_final, float(rtol), float(atol), kappa, psi0, tol
+
+
 def basin(
     params: HerdingParams,
     case: str = "follower",
@@ -364,40 +394,14 @@ def basin(
     >>> res.labels.shape, res.basin_label
     ((16, 16), 0)
     """
-    if not isinstance(params, HerdingParams):
-        raise TypeError(f"`params` must be a HerdingParams, got {type(params).__name__}.")
-    if case not in CASES:
-        raise ValueError(f"`case` must be one of {', '.join(CASES)}, got {case!r}.")
-    n = check_grid(grid)
-    if extent is None:
-        extent = (-params.R, params.R, -params.R, params.R)
-    ext = check_extent(extent)
-    t_final = _finite("t_final", t_final)
-    if t_final <= 0:
-        raise ValueError(f"`t_final` must be positive, got {t_final:g}.")
-    for name, val in (("rtol", rtol), ("atol", atol)):
-        if _finite(name, val) <= 0:
-            raise ValueError(f"`{name}` must be positive, got {val:g}.")
+    n, ext, t_final, rtol, atol, kappa, psi0, tol = check_basin_arguments(
+        params, case, kappa=kappa, psi0=psi0, grid=grid, extent=extent, t_final=t_final,
+        rtol=rtol, atol=atol, settle_tol=settle_tol,
+    )
     if workers is not None:
         from ..engine.batch import _check_workers
 
         _check_workers(workers)
-    if case == "follower":
-        if kappa is None:
-            raise ValueError("the follower case needs the leader's start: give `kappa` (its radius κ > 0) and `psi0`.")
-        kappa = _finite("kappa", kappa)
-        if kappa <= 0:
-            raise ValueError(f"`kappa` must be positive (the leader's initial radius), got {kappa:g}.")
-        psi0 = _finite("psi0", psi0)
-    else:
-        if kappa is not None:
-            raise ValueError(f"`kappa` only applies to the follower case; in the {case} case "
-                             + ("each point's own radius is κ." if case == "farthest" else "κ plays no role."))
-        kappa, psi0 = None, None
-    if case == "circle" and not params.is_circle_law:
-        raise ValueError(f"the circle case is the circle law: give k1 = 0 (got k1 = {params.k1:g}).")
-    if case != "circle" and params.is_circle_law:
-        raise ValueError(f"the {case} case needs the spiral law (k1 > 0); for k1 = 0 use case 'circle'.")
 
     from ..engine import labels as L
     from ..engine.batch import available_workers, leader_table
@@ -405,7 +409,6 @@ def basin(
     x, y = cell_centres(ext, n)
     X, Y = np.meshgrid(x, y)
     pts = np.stack([X.ravel(), Y.ravel()], axis=-1)
-    tol = 1e-3 * params.R if settle_tol is None else _finite("settle_tol", settle_tol)
     common = dict(t_final=t_final, rtol=rtol, atol=atol, settle_tol=tol, collision_distance=collision_distance,
                   workers=workers, progress=progress)
     t0 = time.perf_counter()

@@ -86,44 +86,19 @@ def basin_job(
 
     Returns the job and what :func:`run_basin` needs to assemble a BasinResult.
     """
-    from ..roa.basin import CASES, _finite, _targets_circle, _targets_follower, cell_centres, check_extent, check_grid
+    from ..roa.basin import _targets_circle, _targets_follower, cell_centres, check_basin_arguments
 
-    if not isinstance(params, HerdingParams):
-        raise TypeError(f"`params` must be a HerdingParams, got {type(params).__name__}.")
-    if case not in CASES:
-        raise ValueError(f"`case` must be one of {', '.join(CASES)}, got {case!r}.")
-    n = check_grid(grid)
+    n, ext, t_final, rtol, atol, kappa, psi0, tol = check_basin_arguments(
+        params, case, kappa=kappa, psi0=psi0, grid=grid, extent=extent, t_final=t_final,
+        rtol=rtol, atol=atol, settle_tol=settle_tol,
+    )
     tile = _check_tile(tile)
-    ext = check_extent((-params.R, params.R, -params.R, params.R) if extent is None else extent)
-    t_final = _finite("t_final", t_final)
-    if t_final <= 0:
-        raise ValueError(f"`t_final` must be positive, got {t_final:g}.")
-    for name, val in (("rtol", rtol), ("atol", atol)):
-        if _finite(name, val) <= 0:
-            raise ValueError(f"`{name}` must be positive, got {val:g}.")
-    if case == "follower":
-        if kappa is None:
-            raise ValueError("the follower case needs the leader's start: give `kappa` (its radius κ > 0) and `psi0`.")
-        kappa = _finite("kappa", kappa)
-        if kappa <= 0:
-            raise ValueError(f"`kappa` must be positive (the leader's initial radius), got {kappa:g}.")
-        psi0 = _finite("psi0", psi0)
-    else:
-        if kappa is not None:
-            raise ValueError(f"`kappa` only applies to the follower case; in the {case} case "
-                             + ("each point's own radius is κ." if case == "farthest" else "κ plays no role."))
-        kappa, psi0 = None, None
-    if case == "circle" and not params.is_circle_law:
-        raise ValueError(f"the circle case is the circle law: give k1 = 0 (got k1 = {params.k1:g}).")
-    if case != "circle" and params.is_circle_law:
-        raise ValueError(f"the {case} case needs the spiral law (k1 > 0); for k1 = 0 use case 'circle'.")
 
     from ..engine import labels as L
     from ..engine.batch import leader_table
 
     x, y = cell_centres(ext, n)
-    tol = 1e-3 * params.R if settle_tol is None else _finite("settle_tol", settle_tol)
-    common = dict(t_final=t_final, rtol=float(rtol), atol=float(atol), settle_tol=tol,
+    common = dict(t_final=t_final, rtol=rtol, atol=atol, settle_tol=tol,
                   collision_distance=collision_distance)
     ctx = _BasinContext(params, case, x, y, common)
     info: dict[str, Any] = {"settle_tol": tol}
