@@ -86,15 +86,23 @@ class LyapunovEllipse:
 
     A: Array
     center: Array
-    area: float
     verified: bool
     worst_margin: float
     n_checked: int
-    fixed_shape_area: float
     initial_A: Array
     shrink_factor: float = 1.0
     message: str = ""
     extra: dict = field(default_factory=dict)
+
+    @property
+    def area(self) -> float:
+        """π / √det A."""
+        return math.pi / math.sqrt(np.linalg.det(self.A))
+
+    @property
+    def fixed_shape_area(self) -> float:
+        """Area of the Lyapunov-equation start ``initial_A``."""
+        return math.pi / math.sqrt(np.linalg.det(self.initial_A))
 
     def contains(self, points: ArrayLike) -> NDArray[np.bool_]:
         """Which points (shape (..., 2)) lie in the closed ellipse."""
@@ -336,15 +344,12 @@ def optimise_ellipse(
     if local >= 0:
         ok = False
         note += f"; A J + J^T A is not negative definite (largest eigenvalue {local:.3g})"
-    area = math.pi / math.sqrt(np.linalg.det(A_opt))
     return LyapunovEllipse(
         A=A_opt,
         center=c,
-        area=area,
         verified=bool(ok),
         worst_margin=worst,
         n_checked=n_checked,
-        fixed_shape_area=fixed_area,
         initial_A=A0,
         shrink_factor=shrink,
         message=f"Nelder-Mead over the shape ({res.nit} iterations): {res.message}{note}",
@@ -369,7 +374,8 @@ def leader_field(params, kappa: float | None = None) -> VectorField:
     return f
 
 
-def _stable_equilibrium(params, kappa):
+def _stable_equilibria(params, kappa):
+    """(the stable equilibria, all equilibria) of the farthest evader's system; ValueError if none is stable."""
     from ..equilibria import equilibrium_report
     from ..stability import stability
 
@@ -382,7 +388,7 @@ def _stable_equilibrium(params, kappa):
         )
         law = "circle law" if params.is_circle_law else f"spiral law at kappa = {kappa:g}"
         raise ValueError(f"the {law} has no stable equilibrium for these parameters ({why}).")
-    return stable
+    return stable, report.equilibria
 
 
 def leader_ellipse(params, kappa: float | None = None, *, equilibrium_index: int = 0, **options) -> LyapunovEllipse:
@@ -397,17 +403,16 @@ def leader_ellipse(params, kappa: float | None = None, *, equilibrium_index: int
 
     if not params.is_circle_law and kappa is None:
         raise ValueError("`kappa` (the farthest evader's initial radius) is required for the spiral law (k1 > 0).")
-    stable = _stable_equilibrium(params, kappa)
+    stable, every = _stable_equilibria(params, kappa)
     if not 0 <= equilibrium_index < len(stable):
         raise ValueError(f"`equilibrium_index` must be in [0, {len(stable) - 1}], got {equilibrium_index}.")
-    from ..equilibria import equilibria
     from .manifold import pursuer_singular_points
 
     eq = stable[equilibrium_index]
     f = leader_field(params, kappa)
     J = numeric_jacobian(lambda x: f(x[None, :])[0], eq.uv)
     # the ellipse may contain neither another equilibrium nor the pursuer's singular point
-    others = [e.uv for e in equilibria(params, kappa) if abs(e.r - eq.r) > 1e-12 * max(1.0, eq.r)]
+    others = [e.uv for e in every if abs(e.r - eq.r) > 1e-12 * max(1.0, eq.r)]
     exclude = np.vstack([np.reshape(others, (-1, 2)), pursuer_singular_points(params, kappa)])
     ell = optimise_ellipse(f, eq.uv, J, exclude=exclude, **options)
     extra = {**ell.extra, "equilibrium": {"r": eq.r, "psi": eq.psi, "u": eq.u, "v": eq.v, "pursuer_radius": eq.pursuer_radius}}
