@@ -379,10 +379,30 @@ def test_monte_carlo_flocks_resume_and_match_direct_simulation(tmp_path, monkeyp
     ens = run_flocks(SPIRAL, 5, 6, store=tmp_path / "s", resume=True, **opts)
     assert (ens.info["run"]["computed"], ens.info["run"]["reused"]) == (3, 2)
     assert ens.final_uv.shape == (5, 6, 2) and ens.status.shape == (5, 6)
+    # the same engine call on flock 3 alone: bit for bit
     direct = simulate_flock(SPIRAL, random_flock(6, 1.2, 7, 3), np.array([60.0]), store=1)
     np.testing.assert_array_equal(ens.final_uv[3], direct.final_uv)
     assert ens.kappa[3] == direct.kappa
     eq = hk.equilibria(SPIRAL, kappa=direct.kappa)[0]
     np.testing.assert_array_equal(ens.distance[3], np.hypot(*(direct.final_uv - eq.uv).T))
-    assert 0.0 <= ens.converged_fraction() <= 1.0
+    # an independent reference for every flock: herdkit.simulate (SciPy DOP853, rtol 1e-10, the coupled
+    # n-evader system, not the engine's leader table), compared in the rotating (u, v) frame
+    tol = 1e-3 * SPIRAL.R  # FlockEnsemble.converged's default
+    ref_converged = []
+    for i in range(5):
+        traj = hk.simulate(SPIRAL, random_flock(6, 1.2, 7, i), 60.0, t_eval=[0.0, 60.0])
+        assert traj.status == hk.Status.COMPLETED
+        uv = traj.positions("uv")[-1]
+        # engine rtol 1e-8 against the reference's 1e-10: the final states agree to 1e-5 (3e-6 measured)
+        np.testing.assert_allclose(ens.final_uv[i], uv, rtol=0, atol=1e-5, err_msg=f"flock {i}")
+        assert ens.kappa[i] == traj.kappa  # both: the initial radius of the farthest evader
+        eq = hk.equilibria(SPIRAL, kappa=traj.kappa)[0]  # the common equilibrium, from the theory
+        d = np.hypot(*(uv - eq.uv).T)
+        # every evader is far from the threshold (1e-6 vs > 5 measured), so 1e-5 state errors cannot flip a flag
+        assert not np.any((d > tol / 100) & (d < 100 * tol)), d
+        ref_converged.append(d <= tol)
+    ref_converged = np.array(ref_converged)
+    np.testing.assert_array_equal(ens.converged(), ref_converged)
+    assert 0 < ref_converged.sum() < ref_converged.size  # some evaders converge, some do not
+    assert ens.converged_fraction() == ref_converged.sum() / ref_converged.size  # 12 of 30
     assert not np.array_equal(ens.final_uv[0], ens.final_uv[1])  # flocks differ

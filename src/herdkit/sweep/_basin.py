@@ -26,6 +26,8 @@ DEFAULT_TILE = 128
 """Cells per tile side: 16 384 trajectories per chunk."""
 
 _ARRAYS = ("labels", "times", "status", "n_steps", "n_rhs")
+_DTYPES = {"labels": np.int32, "times": np.float64, "status": np.int8, "n_steps": np.int64, "n_rhs": np.int64}
+"""The dtypes of those LabelResult fields (documented in herdkit.engine.labels.LabelResult)."""
 
 
 @dataclass
@@ -59,6 +61,12 @@ def _basin_tile(ctx: _BasinContext, item: dict, threads: int | None) -> dict:
     res = _label(ctx, pts, threads)
     shape = (i1 - i0, j1 - j0)
     return {name: getattr(res, name).reshape(shape) for name in _ARRAYS}
+
+
+def _tile_arrays(item: dict) -> dict:
+    """What a stored tile must hold: each field as a rows × cols array of its dtype."""
+    shape = (item["rows"][1] - item["rows"][0], item["cols"][1] - item["cols"][0])
+    return {name: (_DTYPES[name], shape) for name in _ARRAYS}
 
 
 def _check_tile(tile: Any) -> int:
@@ -143,7 +151,7 @@ def basin_job(
     layout = {"tile": tile, "n_tiles": len(items), "order": "row-major tiles of rows x cols"}
     job = ChunkJob(kind="basin", spec=spec, layout=layout, items=items, task=_basin_tile, context=ctx,
                    weights=[(it["rows"][1] - it["rows"][0]) * (it["cols"][1] - it["cols"][0]) for it in items],
-                   unit="traj")
+                   unit="traj", expected=_tile_arrays)
     extra = {"n": n, "ext": ext, "x": x, "y": y, "kappa": kappa, "psi0": psi0, "basin_label": basin_label,
              "eq_dicts": eq_dicts, "info": info, "t_final": t_final}
     return job, extra

@@ -51,6 +51,13 @@ def _flock_chunk(ctx: dict, item: dict, threads: int | None) -> dict:
     return {k: np.asarray(v) for k, v in out.items()}
 
 
+def _flock_arrays(ctx: dict, item: dict) -> dict:
+    """What a stored chunk of m flocks of n evaders must hold (the engine's float64 states, int8 status)."""
+    m, n = item["stop"] - item["start"], ctx["n_evaders"]
+    return {"final_uv": (np.float64, (m, n, 2)), "status": (np.int8, (m, n)), "kappa": (np.float64, (m,)),
+            "distance": (np.float64, (m, n))}
+
+
 @dataclass
 class FlockEnsemble:
     """Final states of many random flocks.
@@ -127,7 +134,7 @@ def run_flocks(
     spec = {"params": params.to_dict(), "n_flocks": int(n_flocks), **{k: v for k, v in ctx.items() if k != "params"}}
     job = ChunkJob(kind="flocks", spec=spec, layout={"chunk_size": int(chunk_size), "n_chunks": len(items)},
                    items=items, task=_flock_chunk, context=ctx, weights=[it["stop"] - it["start"] for it in items],
-                   unit="flock")
+                   unit="flock", expected=lambda item: _flock_arrays(ctx, item))
     chunks, report = run_chunks(job, store=store, resume=resume, executor=executor, retries=retries,
                                 progress=progress, desc="herdkit flocks")
     cat = {k: np.concatenate([c[k] for c in chunks]) for k in ("final_uv", "status", "kappa", "distance")}

@@ -156,6 +156,15 @@ def evaluate_point(params: HerdingParams, kappa: float | None, opts: dict, threa
     return out
 
 
+def _column_dtype(column: str):
+    """The dtype (as numpy.issubdtype takes it) of a column as _sweep_chunk builds it with np.array."""
+    if column in STRING_COLUMNS:
+        return np.str_  # unicode of any length: the longest string of the chunk decides
+    if column in BOOL_COLUMNS:
+        return np.bool_
+    return np.integer if column == "n_equilibria" else np.float64
+
+
 def _sweep_chunk(ctx: dict, item: dict, threads: int | None) -> dict:
     maybe_inject_failure(item["index"])
     rows = [evaluate_point(HerdingParams(*p[:4]), None if math.isnan(p[4]) else p[4], ctx["opts"], threads)
@@ -311,7 +320,8 @@ def sweep_job(
     layout = {"chunk_size": int(chunk_size), "n_points": int(n), "order": "C order over k, omega, R, k1, kappa"}
     job = ChunkJob(kind="sweep", spec=spec, layout=layout, items=items, task=_sweep_chunk,
                    context={"points": points, "opts": opts, "columns": columns},
-                   weights=[it["stop"] - it["start"] for it in items], unit="point")
+                   weights=[it["stop"] - it["start"] for it in items], unit="point",
+                   expected=lambda item: {c: (_column_dtype(c), (item["stop"] - item["start"],)) for c in columns})
     return job, {"axes": axes, "points": points, "opts": opts, "columns": columns}
 
 

@@ -12,7 +12,7 @@ from typing import Any, Callable
 import numpy as np
 
 from ._executors import Executor, make_executor
-from ._store import ChunkStore
+from ._store import ChunkError, ChunkStore
 
 __all__ = ["ChunkJob", "RunReport", "SweepError", "run_chunks", "TEST_HOOK_ENV"]
 
@@ -49,6 +49,10 @@ class ChunkJob:
         Progress units per chunk (trajectories, parameter points).
     unit : str
         Name of a progress unit.
+    expected : callable, optional
+        ``expected(item) -> {name: (dtype, shape)}``: the arrays chunk ``item`` holds
+        (``dtype`` as :func:`numpy.issubdtype` takes it); a stored chunk that differs is
+        recomputed, not reused.
     """
 
     kind: str
@@ -59,17 +63,20 @@ class ChunkJob:
     context: Any
     weights: list = field(default_factory=list)
     unit: str = "chunk"
+    expected: Callable[[Any], dict] | None = None
 
 
 @dataclass
 class RunReport:
-    """What a run did: chunks computed now, reused from the store, retried."""
+    """What a run did: chunks computed now, reused from the store, retried, found unusable."""
 
     n_chunks: int
     computed: list = field(default_factory=list)
     reused: list = field(default_factory=list)
     retried: list = field(default_factory=list)
     """(chunk index, attempt, error) for every failed attempt that was retried."""
+    recomputed: list = field(default_factory=list)
+    """(chunk index, reason) for every stored chunk that failed verification (and was computed again)."""
     executor: str = "serial"
     seconds: float = 0.0
     store: str | None = None
@@ -80,6 +87,7 @@ class RunReport:
             "computed": len(self.computed),
             "reused": len(self.reused),
             "retried": [{"chunk": i, "attempt": a, "error": e} for i, a, e in self.retried],
+            "recomputed": [{"chunk": i, "reason": r} for i, r in self.recomputed],
             "executor": self.executor,
             "seconds": self.seconds,
             "store": self.store,
@@ -133,6 +141,14 @@ def _progress_bar(progress, total: int, initial: int, unit: str, desc: str):
     return None
 
 
+def _notice(bar, text: str) -> None:
+    """One line on stderr, above the tqdm bar when one is showing; printed even without progress."""
+    if bar is not None:
+        bar.write(text, file=sys.stderr)
+    else:
+        print(text, file=sys.stderr, flush=True)
+
+
 def run_chunks(
     job: ChunkJob,
     *,
@@ -148,6 +164,10 @@ def run_chunks(
     A failed chunk is resubmitted up to ``retries`` times (each attempt is recorded in
     the report); if it still fails, the other chunks are finished and saved and a
     :class:`SweepError` names the failures, so a rerun with ``resume`` only redoes them.
+
+    A stored chunk is reused only if :meth:`ChunkStore.read` verifies it (checksums, store,
+    index, and ``job.expected``); any other is named with the reason on stderr and in
+    ``report.recomputed``, then computed again and overwritten.
     """
     if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
         raise ValueError(f"`retries` must be a non-negative integer, got {retries!r}.")
@@ -162,9 +182,11 @@ def run_chunks(
     report = RunReport(n_chunks=n, store=str(store) if store is not None else None)
     if st is not None:
         for i in sorted(st.finished()):
-            arrays = st.read(i)
-            if arrays is not None:
-                results[i] = arrays
+            try:
+                results[i] = st.read(i, job.expected(job.items[i]) if job.expected else None)
+            except ChunkError as exc:  # every way a chunk file can be bad ends here, with its reason
+                report.recomputed.append((i, str(exc)))
+            else:
                 report.reused.append(i)
     todo = [i for i in range(n) if results[i] is None]
     own_executor = not isinstance(executor, Executor)
@@ -174,6 +196,9 @@ def run_chunks(
     bar = _progress_bar(progress, sum(weights), sum(weights[i] for i in report.reused), job.unit, desc)
     failed: dict[int, str] = {}
     link = getattr(ex, "dashboard_link", None)
+    for i, reason in report.recomputed:
+        _notice(bar if progress is True else None,
+                f"{desc}: stored chunk {i} ({st.chunk_path(i).name}) cannot be reused, {reason}; recomputing it.")
     if todo and progress is True and link:
         bar.write(f"{desc}: Dask dashboard (task progress) at {link}")
     try:
