@@ -47,7 +47,7 @@ def main() -> None:
     print(f"flock benchmark: spiral law {P.to_dict()}, to t = 50, rtol {args.rtol:g}, atol {args.atol:g}")
     print(f"machine: {os.cpu_count()} cores, load average before start {os.getloadavg()[0]:.2f}")
     t0 = time.perf_counter()
-    simulate_flock(P, disc(10), T_EVAL)
+    simulate_flock(P, disc(10), 50.0, t_eval=T_EVAL)
     print(f"warm-up (compile or cache load): {time.perf_counter() - t0:.2f} s")
 
     # baseline: the reference path on a small flock with the same leader as the big ones
@@ -57,7 +57,7 @@ def main() -> None:
     t0 = time.perf_counter()
     ref = hk.simulate(P, small, 50.0, t_eval=T_EVAL, rtol=args.rtol, atol=args.atol)
     t_ref = (time.perf_counter() - t0) / small.shape[0]
-    eng = simulate_flock(P, small, T_EVAL, rtol=args.rtol, atol=args.atol)
+    eng = simulate_flock(P, small, 50.0, t_eval=T_EVAL, rtol=args.rtol, atol=args.atol)
     err = np.max(np.abs(eng.positions("xy") - ref.evaders))
     print(f"baseline herdkit.simulate (solve_ivp DOP853) on {small.shape[0]} evaders: {t_ref * 1e3:.2f} ms per evader; "
           f"engine vs baseline max |difference| over all outputs {err:.2e}")
@@ -65,7 +65,7 @@ def main() -> None:
     for n in args.sizes:
         flock = big[:n] if n <= big.shape[0] else disc(n)
         t0, c0 = time.perf_counter(), time.process_time()
-        res = simulate_flock(P, flock, T_EVAL, rtol=args.rtol, atol=args.atol, store=1000, workers=args.workers)
+        res = simulate_flock(P, flock, 50.0, t_eval=T_EVAL, rtol=args.rtol, atol=args.atol, store=1000, workers=args.workers)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         print(f"engine, {n} evaders: CPU time of all threads {cpu:.2f} s ({cpu / n * 1e6:.2f} us per evader); "
               f"load average now {os.getloadavg()[0]:.2f} (other processes share the cores)")

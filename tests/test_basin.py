@@ -12,7 +12,7 @@ from herdkit.cli import main
 from herdkit.roa import BasinResult
 
 SPIRAL = hk.HerdingParams(k=1.0, omega=2.0, R=2.0, k1=1.0)
-CIRCLE = hk.HerdingParams(k=1.0, omega=1.0, R=2.0)
+CIRCLE = hk.HerdingParams(k=1.0, omega=1.0, R=2.0, k1=0.0)
 
 
 @pytest.fixture(scope="module")
@@ -76,8 +76,18 @@ def test_circle_and_farthest_cases():
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        ({"case": "follower"}, "needs the leader's start"),
         ({"case": "follower", "kappa": 1.0, "grid": 1}, "at least 2"),
+        ({"case": "follower", "settle_tol": -1.0}, "`settle_tol` must be positive"),
+        ({"case": "follower", "settle_tol": 0.0}, "`settle_tol` must be positive"),
+        ({"case": "follower", "settle_tol": 2.0}, "`settle_tol` must be smaller than R"),
+        ({"case": "follower", "collision_distance": -1.0}, "`collision_distance` must be positive"),
+        ({"case": "farthest", "collision_distance": 0.0}, "`collision_distance` must be positive"),
+        ({"case": "follower", "rtol": 0.0}, "`rtol` must lie in"),
+        ({"case": "follower", "atol": 0.01}, "`atol` = 0.01 must be smaller than `settle_tol`"),
+        ({"case": "follower", "t_final": 2000.0}, "longer than a leader table covers"),
+        ({"case": "follower", "kappa": 1e300}, "beyond what double precision resolves"),
+        ({"case": "farthest", "extent": (-1e300, 1e300, -1, 1)}, "beyond what double precision resolves"),
+        ({"case": "follower", "progress": "yes"}, "`progress` must be True"),
         ({"case": "follower", "kappa": 1.0, "grid": 50_000}, "GiB"),
         ({"case": "follower", "kappa": 1.0, "extent": (1, -1, -1, 1)}, "xmin < xmax"),
         ({"case": "follower", "kappa": 1.0, "extent": (-1, 1, 1, 1)}, "ymin < ymax"),
@@ -115,8 +125,14 @@ def test_cli_json_out_and_plot(tmp_path, capsys):
     assert back.labels.shape == (8, 8) and png.stat().st_size > 0
 
 
-def test_cli_circle_defaults_to_k1_zero(capsys):
-    assert main(["basin", "--case", "circle", "--omega", "1", "--grid", "3", "--t-final", "10", "--no-progress"]) == 0
+def test_cli_circle_case_needs_the_circle_law(capsys):
+    # one definition of the defaults (the spiral law of the paper's worked example): the circle case says what it needs
+    assert main(["basin", "--case", "circle", "--omega", "1", "--grid", "3", "--t-final", "10", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == ("herdkit basin: error: `--case circle` is the circle law: add --k1 0 (the default k1 = 1 "
+                           "is the spiral law).")
+    assert main(["basin", "--case", "circle", "--k1", "0", "--omega", "1", "--grid", "3", "--t-final", "10",
+                 "--no-progress"]) == 0
     assert "circle case" in capsys.readouterr().out
 
 
@@ -128,10 +144,15 @@ def test_cli_circle_defaults_to_k1_zero(capsys):
         (["--kappa", "1", "--extent", "1", "-1", "-1", "1"], "xmin < xmax"),
         (["--kappa", "nan"], "finite"),
         (["--kappa", "1", "--extent", "-1", "1", "-1", "inf"], "finite"),
-        (["--case", "follower"], "--kappa"),
+        (["--settle-tol", "2"], "`--settle-tol` must be smaller than R"),
+        (["--collision-distance", "5"], "`--collision-distance` must be smaller than R"),
+        (["--atol", "0.1"], "`--atol` = 0.1 must be smaller than `--settle-tol`"),
+        (["--t-final", "5000"], "`--t-final` = 5000 is longer than a leader table covers"),
+        (["--kappa", "1e300"], "`--kappa` = 1e+300 is beyond what double precision resolves"),
         (["--kappa", "1", "--workers", "0"], "at least 1"),
         (["--kappa", "1", "--workers", "999"], "exceeds"),
-        (["--case", "circle", "--kappa", "1"], "only apply"),
+        (["--case", "circle", "--k1", "0", "--kappa", "1"], "only apply"),
+        (["--case", "circle"], "`--case circle` is the circle law: add --k1 0"),
     ],
 )
 def test_cli_bad_input(argv, match, capsys, tmp_path):
@@ -158,6 +179,22 @@ def test_follower_of_an_unsettled_leader_is_never_guessed():
     assert res.info["leader_settle_time"] is None
     assert set(np.unique(res.labels).tolist()) <= {-1, -2}
     assert np.any(res.labels == -1) and res.fraction == 0.0
+
+
+def test_undecided_cells_are_never_in_the_basin(tmp_path):
+    """No basin equilibrium (the leader has not settled by t = 1): the basin label is None, not the
+    undecided label -1, so no undecided cell counts as basin anywhere (in_basin, fraction, area, plot, JSON)."""
+    res = hk.basin(hk.HerdingParams(k=1, omega=2, R=2, k1=1), "follower", kappa=1, grid=4, t_final=1)
+    assert np.all(res.labels == -1)  # every cell undecided
+    assert res.basin_label is None and not res.in_basin.any()
+    assert res.fraction == 0.0 and res.area == 0.0
+    assert "the leader does not settle by t_final" in res.basin_note
+    legend = [t.get_text() for t in res.plot().axes[0].get_legend().get_texts()]
+    assert not any(t.startswith("basin") for t in legend) and "undecided (100.0%)" in legend
+    back = BasinResult.load(res.save(tmp_path / "none.npz"))
+    assert back.basin_label is None and not back.in_basin.any()
+    s = res.summary()
+    assert s["basin_label"] is None and s["fraction"] == 0.0 and s["basin_note"] == res.basin_note
 
 
 def test_cli_tiled_store_gives_the_same_map(tmp_path, capsys):

@@ -71,7 +71,7 @@ BAD = [
     (["--k", "nan"], "argument --k: expected a finite number, got 'nan'."),
     (["--omega", "0"], "argument --omega: expected a positive number, got '0'."),
     (["--R", "-2"], "argument --R: expected a positive number, got '-2'."),
-    (["--k1", "-1"], "`k1` must be zero (circle law) or positive (spiral law), got -1.0."),
+    (["--k1", "-1"], "argument --k1: expected zero or a positive number, got '-1'."),
     (["--evader", "2,0"], "starts at the pursuer's start (R, 0)"),
     (["--evader", "1;2"], "argument --evader: expected X,Y with two finite numbers, got '1;2'."),
     (["--evader", "inf,0"], "argument --evader: expected X,Y with two finite numbers, got 'inf,0'."),

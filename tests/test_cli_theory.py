@@ -52,7 +52,7 @@ def test_equilibrium_json_spiral(capsys):
 
 
 def test_equilibrium_json_circle(capsys):
-    d = run_json(capsys, ["equilibrium", "--k", "1", "--omega", "2", "--R", "2", "--json"])
+    d = run_json(capsys, ["equilibrium", "--k", "1", "--omega", "2", "--R", "2", "--k1", "0", "--json"])
     assert d["kappa"] is None
     assert [e["kind"] for e in d["equilibria"]] == ["stable", "saddle"]
     assert d["equilibria"][0]["r"] < 2 / math.sqrt(3) < d["equilibria"][1]["r"]
@@ -63,7 +63,7 @@ def test_equilibrium_json_circle(capsys):
 
 
 def test_equilibrium_json_none_with_reason(capsys):
-    d = run_json(capsys, ["equilibrium", "--k", "1", "--omega", "0.1", "--R", "2", "--json"])
+    d = run_json(capsys, ["equilibrium", "--k", "1", "--omega", "0.1", "--R", "2", "--k1", "0", "--json"])
     assert d["equilibria"] == []
     assert "2/(3 sqrt 3)" in d["reason"]
     assert d["conditions"]["circle_existence"]["holds"] is False
@@ -79,23 +79,28 @@ def test_equilibrium_human(capsys):
     assert main(["equilibrium", "--k", "1", "--omega", "2", "--R", "2", "--k1", "1", "--kappa", "1"]) == 0
     out = capsys.readouterr().out
     assert "spiral law" in out and "r* = 0.445793" in out and "stable" in out and "holds" in out
-    assert main(["equilibrium", "--k", "1", "--omega", "0.1", "--R", "2"]) == 0
+    assert main(["equilibrium", "--k", "1", "--omega", "0.1", "--R", "2", "--k1", "0"]) == 0
     out = capsys.readouterr().out
     assert "No equilibrium" in out and "FAILS" in out
 
 
-def test_equilibrium_missing_kappa(capsys):
-    msg = run_error(capsys, ["equilibrium", "--k", "1", "--omega", "2", "--R", "2", "--k1", "1"])
-    assert "`--kappa` is required for the spiral law" in msg
+def test_equilibrium_defaults_are_the_paper_example(capsys):
+    # no option at all: k = 1, omega = 2, R = 2, k1 = 1, kappa = 1 (herdkit.params.PAPER_EXAMPLE, DEFAULT_KAPPA)
+    d = run_json(capsys, ["equilibrium", "--json"])
+    explicit = run_json(capsys, ["equilibrium", "--k", "1", "--omega", "2", "--R", "2", "--k1", "1", "--kappa", "1",
+                                 "--json"])
+    assert d == explicit and d["kappa"] == 1.0
+    msg = run_error(capsys, ["equilibrium", "--k1", "0", "--kappa", "1"])
+    assert "`--kappa` only applies to the spiral law" in msg
 
 
 @pytest.mark.parametrize(
     "argv, fragment",
     [
-        (["equilibrium", "--k", "1", "--omega", "2", "--R", "2", "--k1", "-1", "--kappa", "1"], "`k1`"),
+        (["equilibrium", "--k", "1", "--omega", "2", "--R", "2", "--k1", "-1", "--kappa", "1"], "--k1"),
         (["equilibrium", "--k", "0", "--omega", "2", "--R", "2"], "--k"),
         (["equilibrium", "--k", "1", "--omega", "2", "--R", "2", "--kappa", "-1"], "--kappa"),
-        (["equilibrium", "--omega", "2", "--R", "2"], "--k"),
+        (["equilibrium", "--kappa", "1e300"], "`--kappa` = 1e+300 is beyond what double precision resolves"),
     ],
 )
 def test_equilibrium_bad_input(capsys, argv, fragment):
@@ -110,7 +115,7 @@ def test_equilibrium_bad_input(capsys, argv, fragment):
 
 
 def test_design_json_circle(capsys):
-    d = run_json(capsys, ["design", "--k", "1", "--R", "2", "--radius", "0.2541", "--json"])
+    d = run_json(capsys, ["design", "--k", "1", "--R", "2", "--k1", "0", "--radius", "0.2541", "--json"])
     assert d["omega"] == pytest.approx(1.0, rel=1e-4)
     assert {"omega", "pursuer_speed", "kind", "rate", "pursuer_radius", "psi"} <= set(d)
     assert d["kind"] == "stable"
@@ -131,10 +136,10 @@ def test_design_json_spiral_with_simulation(capsys):
 
 
 def test_design_rate(capsys):
-    d = run_json(capsys, ["design", "--k", "1", "--radius", "0.1", "--rate", "50", "--json"])
+    d = run_json(capsys, ["design", "--k", "1", "--k1", "0", "--radius", "0.1", "--rate", "50", "--json"])
     assert d["rate"] == pytest.approx(50.0, rel=1e-8)
     assert len(d["alternatives"]) == 2 and d["max_rate"] == pytest.approx(4 / 27 / 1e-3)
-    assert main(["design", "--k", "1", "--radius", "0.1", "--rate", "50"]) == 0
+    assert main(["design", "--k", "1", "--k1", "0", "--radius", "0.1", "--rate", "50"]) == 0
     assert "largest rate reachable" in capsys.readouterr().out
 
 
@@ -147,14 +152,14 @@ def test_design_human(capsys):
 @pytest.mark.parametrize(
     "argv, fragment",
     [
-        (["design", "--k", "1", "--R", "2", "--k1", "1", "--radius", "0.3"], "`--kappa` is required"),
+        (["design", "--radius", "0.3", "--rate", "1"], "`--rate` applies to the circle law only: add --k1 0"),
+        (["design", "--radius", "0.3", "--omega", "2"], "`--omega` is what herdkit design computes; drop it."),
         (["design", "--k", "1", "--R", "0.5", "--k1", "0.1", "--kappa", "0.1", "--radius", "3"], "no omega places"),
-        (["design", "--k", "1", "--R", "2", "--radius", "1.5"], "saddle r_s1"),
-        (["design", "--k", "1", "--radius", "0.1", "--rate", "500"], "not reachable"),
-        (["design", "--k", "1", "--R", "2", "--radius", "0.1", "--rate", "5"], "drop --R"),
-        (["design", "--k", "1", "--radius", "0.1"], "`--R` is required"),
+        (["design", "--k", "1", "--R", "2", "--k1", "0", "--radius", "1.5"], "saddle r_s1"),
+        (["design", "--k", "1", "--k1", "0", "--radius", "0.1", "--rate", "500"], "not reachable"),
+        (["design", "--k", "1", "--R", "2", "--k1", "0", "--radius", "0.1", "--rate", "5"], "drop --R"),
         (["design", "--k", "1", "--R", "2", "--k1", "1", "--kappa", "1", "--radius", "0.3", "--evader", "0.7071,0.7071"],
-         "design assumed kappa"),
+         "`--kappa` is the flock's own with --evader"),
     ],
 )
 def test_design_bad_input(capsys, argv, fragment):

@@ -13,7 +13,7 @@ from herdkit.design import circle_rate, max_circle_rate
 
 def test_design_reproduces_the_paper_omega():
     eq = hk.equilibria(hk.HerdingParams(1.0, 2.0, 2.0, 1.0), kappa=1.0)[0]
-    d = hk.design_omega(k=1.0, R=2.0, k1=1.0, kappa=1.0, radius=eq.r)
+    d = hk.design_omega(hk.HerdingParams(k=1.0, R=2.0, k1=1.0), radius=eq.r, kappa=1.0)
     assert d.omega == pytest.approx(2.0, rel=1e-12)
     assert d.stability.kind == "stable" and d.flock_stable and d.note == ""
     assert d.pursuer_speed == pytest.approx(eq.pursuer_radius * 2.0, rel=1e-12)
@@ -32,7 +32,7 @@ def test_spiral_round_trip(k, R, k1, kappa_frac, radius_frac):
         return
     kappa = kappa_frac * math.log(2 * k1**2 * R**2) / (2 * k1)
     radius = radius_frac * R * math.exp(-k1 * kappa)  # below the smallest possible R*
-    d = hk.design_omega(k=k, R=R, k1=k1, kappa=kappa, radius=radius)
+    d = hk.design_omega(hk.HerdingParams(k=k, R=R, k1=k1), radius=radius, kappa=kappa)
     eqs = hk.equilibria(d.params, kappa=kappa)
     assert len(eqs) == 1  # inside the paper's conditions
     assert eqs[0].r == pytest.approx(radius, rel=1e-10)
@@ -44,7 +44,7 @@ def test_spiral_round_trip(k, R, k1, kappa_frac, radius_frac):
 @given(k=st.floats(0.1, 10.0), R=st.floats(0.5, 5.0), radius_frac=st.floats(0.01, 0.99))
 def test_circle_round_trip(k, R, radius_frac):
     radius = radius_frac * R / math.sqrt(3.0)
-    d = hk.design_omega(k=k, R=R, radius=radius)
+    d = hk.design_omega(hk.HerdingParams(k=k, R=R, k1=0.0), radius=radius)
     stable_eq = hk.equilibria(d.params)[0]
     assert stable_eq.label == "r_s2"
     assert stable_eq.r == pytest.approx(radius, rel=1e-10)
@@ -53,23 +53,23 @@ def test_circle_round_trip(k, R, radius_frac):
 
 def test_circle_radius_beyond_r_over_sqrt3_is_the_saddle():
     with pytest.raises(ValueError, match="saddle r_s1"):
-        hk.design_omega(k=1.0, R=2.0, radius=1.5)
+        hk.design_omega(hk.HerdingParams(k=1.0, R=2.0, k1=0.0), radius=1.5)
     with pytest.raises(ValueError, match="r < R"):
-        hk.design_omega(k=1.0, R=2.0, radius=2.5)
+        hk.design_omega(hk.HerdingParams(k=1.0, R=2.0, k1=0.0), radius=2.5)
     # just below R/sqrt(3) is fine
-    d = hk.design_omega(k=1.0, R=2.0, radius=0.999 * 2.0 / math.sqrt(3.0))
+    d = hk.design_omega(hk.HerdingParams(k=1.0, R=2.0, k1=0.0), radius=0.999 * 2.0 / math.sqrt(3.0))
     assert d.stability.kind == "stable"
 
 
 def test_spiral_radius_no_omega_can_reach():
     with pytest.raises(ValueError, match="no omega places an equilibrium at `radius` = 3"):
-        hk.design_omega(k=1.0, R=0.5, k1=0.1, kappa=0.1, radius=3.0)
+        hk.design_omega(hk.HerdingParams(k=1.0, R=0.5, k1=0.1), radius=3.0, kappa=0.1)
 
 
 def test_spiral_design_where_followers_are_not_stable_says_so():
     # outside the conditions (2 k1^2 R^2 = 0.72): R* = 2 e^{0.3 (1.3 - 1)} = 2.188, cos^2 psi* = 0.353 > 1/3,
     # yet det J1 ~ 1 - 3 cos^2 + 2 k1 r > 0: a lone evader is herded there, a flock is not
-    d = hk.design_omega(k=1.0, R=2.0, k1=0.3, kappa=1.0, radius=1.3)
+    d = hk.design_omega(hk.HerdingParams(k=1.0, R=2.0, k1=0.3), radius=1.3, kappa=1.0)
     assert len(hk.equilibria(d.params, kappa=1.0)) == 1
     assert d.stability.kind == "stable" and d.stability.follower_kind == "saddle"
     assert not d.flock_stable
@@ -79,16 +79,21 @@ def test_spiral_design_where_followers_are_not_stable_says_so():
 def test_spiral_design_that_lands_on_an_unstable_point_is_refused():
     # k1 = 0.1 family: radius 2.2 is near the middle (saddle) root of the omega = 2 case
     with pytest.raises(ValueError, match="not a stable one"):
-        hk.design_omega(k=1.0, R=2.0, k1=0.1, kappa=1.0, radius=2.2)
+        hk.design_omega(hk.HerdingParams(k=1.0, R=2.0, k1=0.1), radius=2.2, kappa=1.0)
 
 
 def test_design_argument_errors():
-    with pytest.raises(ValueError, match="`kappa` is required"):
-        hk.design_omega(k=1.0, R=2.0, k1=1.0, radius=0.3)
+    # kappa defaults to DEFAULT_KAPPA = 1 for the spiral law
+    spiral = hk.HerdingParams(k=1.0, R=2.0, k1=1.0)
+    assert hk.design_omega(spiral, radius=0.3).omega == hk.design_omega(spiral, radius=0.3, kappa=1.0).omega
     with pytest.raises(ValueError, match="`radius` must be positive"):
-        hk.design_omega(k=1.0, R=2.0, radius=-0.3)
+        hk.design_omega(hk.HerdingParams(k=1.0, R=2.0, k1=0.0), radius=-0.3)
+    with pytest.raises(TypeError, match="`params` must be a HerdingParams"):
+        hk.design_omega(1.0, 2.0)
     with pytest.raises(TypeError):
-        hk.design_omega(1.0, 2.0, 0.3)  # keyword-only
+        hk.design_omega(spiral, 0.3, 1.0)  # kappa is keyword-only
+    with pytest.raises(ValueError, match="the rate design is for the circle law: give k1 = 0"):
+        hk.design_circle_rate(spiral, 0.3, 0.5)
 
 
 # ----------------------------------------------------------------- rate design (circle law)
@@ -108,10 +113,10 @@ def test_max_circle_rate_closed_form_is_the_numeric_maximum():
 @pytest.mark.parametrize("rate", [0.5, 5.0, 50.0, 140.0])
 def test_rate_design_round_trip(rate):
     k, radius = 1.0, 0.1
-    rd = hk.design_circle_rate(k=k, radius=radius, rate=rate)
+    rd = hk.design_circle_rate(hk.HerdingParams(k=k, k1=0.0), radius=radius, rate=rate)
     assert len(rd.alternatives) == 2
     for R, omega in rd.alternatives:
-        p = hk.HerdingParams(k, omega, R)
+        p = hk.HerdingParams(k, omega, R, 0.0)
         eq = hk.equilibria(p)[0]
         assert eq.r == pytest.approx(radius, rel=1e-9)
         assert hk.stability(p, eq).rate == pytest.approx(rate, rel=1e-8)
@@ -122,11 +127,11 @@ def test_rate_design_round_trip(rate):
 
 def test_rate_design_beyond_the_maximum_is_refused():
     with pytest.raises(ValueError, match="largest convergence rate there is 148.148"):
-        hk.design_circle_rate(k=1.0, radius=0.1, rate=500.0)
+        hk.design_circle_rate(hk.HerdingParams(k=1.0, k1=0.0), radius=0.1, rate=500.0)
 
 
 def test_rate_design_matches_simulated_decay():
-    rd = hk.design_circle_rate(k=1.0, radius=0.3, rate=0.5)
+    rd = hk.design_circle_rate(hk.HerdingParams(k=1.0, k1=0.0), radius=0.3, rate=0.5)
     eq = rd.design.equilibrium
     traj = hk.simulate(rd.design.params, [eq.uv + [0.01, 0.01]], 20.0, t_eval=np.linspace(0, 20, 4001))
     uv = traj.positions("uv")[:, 0]
@@ -142,7 +147,7 @@ def test_rate_design_matches_simulated_decay():
 
 
 def test_pursuer_speed_limit_and_along_a_run():
-    d = hk.design_omega(k=1.0, R=2.0, k1=1.0, kappa=1.0, radius=0.5)
+    d = hk.design_omega(hk.HerdingParams(k=1.0, R=2.0, k1=1.0), radius=0.5, kappa=1.0)
     check = hk.simulated_pursuer_speed(d, [[0.0, 1.0], [0.3, -0.2]], t_final=80.0)
     assert check.status == "completed"
     assert check.final_radii == pytest.approx([0.5, 0.5], abs=1e-6)
@@ -152,13 +157,13 @@ def test_pursuer_speed_limit_and_along_a_run():
 
 
 def test_pursuer_speed_checks_kappa():
-    d = hk.design_omega(k=1.0, R=2.0, k1=1.0, kappa=1.0, radius=0.5)
+    d = hk.design_omega(hk.HerdingParams(k=1.0, R=2.0, k1=1.0), radius=0.5, kappa=1.0)
     with pytest.raises(ValueError, match="design assumed kappa = 1"):
         hk.simulated_pursuer_speed(d, [[0.7071, 0.7071]])
 
 
 def test_circle_law_speed_is_constant():
-    d = hk.design_omega(k=1.0, R=2.0, radius=0.3)
+    d = hk.design_omega(hk.HerdingParams(k=1.0, R=2.0, k1=0.0), radius=0.3)
     check = hk.simulated_pursuer_speed(d, [[0.3, 0.0]], t_final=5.0)
     assert check.max_speed == pytest.approx(2.0 * d.omega, rel=1e-12)
     assert check.limit_speed == pytest.approx(2.0 * d.omega, rel=1e-12)
@@ -181,19 +186,19 @@ def test_omega_limit_spiral_lemma_11():
 
 
 def test_omega_limit_circle_corollary_15():
-    p = hk.HerdingParams(1.0, 0.1, 2.0)
+    p = hk.HerdingParams(1.0, 0.1, 2.0, 0.0)
     table = hk.omega_limit_table(p, omegas=[0.1, 1.0, 10.0, 100.0, 1e4])
     assert math.isnan(table.radius[0])  # no equilibrium at omega = 0.1
     assert table.kinds[0] == ""
     assert np.all(np.diff(table.radius[1:]) < 0) and table.radius[-1] < 1e-4
     # r_s1 -> R
-    r_s1 = hk.equilibria(hk.HerdingParams(1.0, 1e4, 2.0))[1].r
+    r_s1 = hk.equilibria(hk.HerdingParams(1.0, 1e4, 2.0, 0.0))[1].r
     assert r_s1 == pytest.approx(2.0, rel=1e-4)
     assert table.to_dict()["radius"][0] is None
 
 
 def test_omega_limit_bad_input():
     with pytest.raises(ValueError, match="`omegas`"):
-        hk.omega_limit_table(hk.HerdingParams(1.0, 2.0, 2.0), omegas=[1.0, -2.0])
-    with pytest.raises(ValueError, match="`kappa` is required"):
-        hk.omega_limit_table(hk.HerdingParams(1.0, 2.0, 2.0, 1.0))
+        hk.omega_limit_table(hk.HerdingParams(1.0, 2.0, 2.0, 0.0), omegas=[1.0, -2.0])
+    with pytest.raises(ValueError, match="`kappa` must be positive"):
+        hk.omega_limit_table(hk.HerdingParams(1.0, 2.0, 2.0, 1.0), kappa=0.0)

@@ -67,7 +67,7 @@ def test_rhs_match_paper_equations(p, flock, t):
 
 
 def test_circle_law_pursuer_radius_is_R():
-    p = hk.HerdingParams(1, 2, 1.5)
+    p = hk.HerdingParams(1, 2, 1.5, 0.0)
     assert dynamics.pursuer_radius(np.array([0.1, 3.0]), p, kappa=0.7).tolist() == [1.5, 1.5]
 
 

@@ -27,7 +27,7 @@ from herdkit.engine import _kernels as K
 from herdkit.engine.batch import circle_model, own_model, table_model
 
 SPIRAL = hk.HerdingParams(k=1.0, omega=2.0, R=2.0, k1=1.0)
-CIRCLE = hk.HerdingParams(k=1.0, omega=1.0, R=2.0)
+CIRCLE = hk.HerdingParams(k=1.0, omega=1.0, R=2.0, k1=0.0)
 LEADER = (1.0, 0.0)  # W1: κ = 1, ψ0 = 0
 
 
@@ -222,7 +222,7 @@ def test_escaped_and_collided_are_labelled_never_nan():
         hk.simulate(CIRCLE, [pts[2]], 50.0, collision_distance=0.4)
     for p, lab in zip(pts[4:], res.labels[4:]):
         traj = hk.simulate(CIRCLE, [p], 50.0, collision_distance=0.4, stop_on_escape=True)
-        assert (lab == COLLIDED) == (traj.status is hk.Status.COLLISION)
+        assert (lab == COLLIDED) == (traj.status is hk.Status.COLLIDED)
     assert {Status(s) for s in res.status} <= set(Status)
 
 
@@ -334,29 +334,57 @@ def test_flock_matches_simulate(tmp_path):
     th = rng.uniform(0, 2 * np.pi, size=30)
     flock = np.stack([r * np.cos(th), r * np.sin(th)], -1)
     t_eval = np.linspace(0, 20, 11)
-    res = simulate_flock(SPIRAL, flock, t_eval, rtol=1e-10, atol=1e-12)
+    res = simulate_flock(SPIRAL, flock, 20.0, t_eval=t_eval, rtol=1e-10, atol=1e-12)
     ref = hk.simulate(SPIRAL, flock, 20.0, t_eval=t_eval)
     np.testing.assert_allclose(res.positions("xy"), ref.evaders, atol=1e-6)
     assert res.leader == ref.leader
     # subsample and stream give the same numbers
-    sub = simulate_flock(SPIRAL, flock, t_eval, rtol=1e-10, atol=1e-12, store=5)
+    sub = simulate_flock(SPIRAL, flock, 20.0, t_eval=t_eval, rtol=1e-10, atol=1e-12, store=5)
     np.testing.assert_array_equal(sub.uv, res.uv[:, sub.stored])
     out = tmp_path / "flock.npy"
-    st = simulate_flock(SPIRAL, flock, t_eval, rtol=1e-10, atol=1e-12, out=out)
+    st = simulate_flock(SPIRAL, flock, 20.0, t_eval=t_eval, rtol=1e-10, atol=1e-12, out=out)
     assert st.uv is None and out.exists() and not list(tmp_path.glob(".*partial*"))
     np.testing.assert_array_equal(np.load(out), res.uv)
     np.testing.assert_array_equal(st.final_uv, res.uv[-1])
 
 
+def test_flock_leader_beyond_the_open_loop_saddle_matches_an_independent_integration():
+    """The leader feeds the pursuer back: it must be integrated in closed loop.
+
+    Against its own table (open loop, pursuer radius a function of time) its equilibrium
+    is a saddle once kappa exceeds about 1.236 at these parameters (r* > R*/sqrt 3), and
+    rounding errors grow like e^{2.6 t}: the leader ended 5 to 7 away from the truth.
+    Reference: the model typed out here in the inertial frame, solve_ivp DOP853 at
+    rtol 1e-12 (independent of herdkit's kernels)."""
+    from scipy.integrate import solve_ivp
+
+    k, omega, R, k1 = 1.0, 2.0, 2.0, 1.0
+    flock = np.array([[0.20, -0.35], [1.20, 0.60], [-0.50, 0.90]])  # leader: evader 1, kappa = 1.342
+    lead = int(np.argmax(np.hypot(*flock.T)))
+    kappa = float(np.hypot(*flock[lead]))
+    assert kappa > 1.236
+
+    def rhs(t, y):
+        e = y.reshape(-1, 2)
+        rp = R * np.exp(k1 * (np.hypot(*e[lead]) - kappa))
+        p = rp * np.array([np.cos(omega * t), np.sin(omega * t)])
+        d = e - p
+        return (k * d / np.hypot(d[:, 0], d[:, 1])[:, None] ** 3).ravel()
+
+    ref = solve_ivp(rhs, (0, 40.0), flock.ravel(), method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1].reshape(-1, 2)
+    res = simulate_flock(SPIRAL, flock, 40.0, t_eval=[40.0], rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(res.positions("xy")[-1], ref, atol=1e-6)
+
+
 def test_flock_circle_law_and_memory_guard():
     flock = [[0.5, 0.1], [-0.3, 0.4], [2.5, 0.0]]
     t_eval = np.linspace(0, 10, 5)
-    res = simulate_flock(CIRCLE, flock, t_eval, rtol=1e-10, atol=1e-12)
+    res = simulate_flock(CIRCLE, flock, 10.0, t_eval=t_eval, rtol=1e-10, atol=1e-12)
     ref = hk.simulate(CIRCLE, flock, 10.0, t_eval=t_eval)
     np.testing.assert_allclose(res.positions("xy"), ref.evaders, atol=1e-6)
     assert res.t_escape[2] == 0.0 and not np.isfinite(res.t_escape[0])
     with pytest.raises(ValueError, match="GiB"):
-        simulate_flock(CIRCLE, flock, t_eval, max_memory=10)
+        simulate_flock(CIRCLE, flock, 10.0, t_eval=t_eval, max_memory=10)
 
 
 @pytest.mark.slow

@@ -59,10 +59,10 @@ def test_paper_fig_9_angle_is_an_erratum():
 
 def test_paper_figs_10_11_circle_equilibrium_is_for_omega_1():
     """Figs 10-11 say omega = 2 but (r_s2, psi_s2) = (0.2541, 1.4434) is the omega = 1 equilibrium."""
-    at_2 = hk.equilibria(hk.HerdingParams(k=1.0, omega=2.0, R=2.0))
+    at_2 = hk.equilibria(hk.HerdingParams(k=1.0, omega=2.0, R=2.0, k1=0.0))
     assert [e.label for e in at_2] == ["r_s2", "r_s1"]
     assert rounds_to(at_2[0].r, "0.1255") and rounds_to(at_2[0].psi, "1.5080")
-    at_1 = hk.equilibria(hk.HerdingParams(k=1.0, omega=1.0, R=2.0))
+    at_1 = hk.equilibria(hk.HerdingParams(k=1.0, omega=1.0, R=2.0, k1=0.0))
     assert rounds_to(at_1[0].r, "0.2541") and rounds_to(at_1[0].psi, "1.4434")
 
 
@@ -70,7 +70,7 @@ def test_paper_figs_10_11_circle_equilibrium_is_for_omega_1():
 
 
 def test_circle_law_forms_agree_at_paper_point():
-    p = hk.HerdingParams(1.0, 2.0, 2.0)
+    p = hk.HerdingParams(1.0, 2.0, 2.0, 0.0)
     cardano = circle_roots_cardano(p)
     assert np.max(np.abs(cardano.imag)) < 1e-12
     trig = circle_roots_trigonometric(p)
@@ -90,7 +90,7 @@ def test_circle_law_forms_agree_at_paper_point():
 def test_circle_closed_forms_equal_numeric_roots(k, R, fraction):
     # omega such that k/(omega R^3) = fraction * 2/(3 sqrt 3): always inside the existence region
     omega = k / (fraction * CIRCLE_EXISTENCE_BOUND * R**3)
-    p = hk.HerdingParams(k, omega, R)
+    p = hk.HerdingParams(k, omega, R, 0.0)
     numeric = circle_roots_numeric(p)
     trig = circle_roots_trigonometric(p)
     cardano = circle_roots_cardano(p)
@@ -111,7 +111,7 @@ def test_circle_closed_forms_equal_numeric_roots(k, R, fraction):
 
 
 def test_circle_law_without_equilibria_says_why():
-    p = hk.HerdingParams(1.0, 0.1, 2.0)  # k/(omega R^3) = 1.25
+    p = hk.HerdingParams(1.0, 0.1, 2.0, 0.0)  # k/(omega R^3) = 1.25
     assert hk.equilibria(p) == []
     rep = hk.equilibrium_report(p)
     assert rep.equilibria == ()
@@ -125,14 +125,14 @@ def test_circle_law_without_equilibria_says_why():
 def test_circle_law_at_the_existence_boundary_has_one_double_root():
     R, k = 2.0, 1.0
     omega = k / (CIRCLE_EXISTENCE_BOUND * R**3)
-    eqs = hk.equilibria(hk.HerdingParams(k, omega, R))
+    eqs = hk.equilibria(hk.HerdingParams(k, omega, R, 0.0))
     assert len(eqs) == 1 and eqs[0].multiplicity == 2
     assert eqs[0].r == pytest.approx(R / math.sqrt(3.0), rel=1e-12)
-    assert hk.stability(hk.HerdingParams(k, omega, R), eqs[0]).kind == "degenerate"
+    assert hk.stability(hk.HerdingParams(k, omega, R, 0.0), eqs[0]).kind == "degenerate"
 
 
 def test_circle_law_ignores_kappa():
-    p = hk.HerdingParams(1.0, 2.0, 2.0)
+    p = hk.HerdingParams(1.0, 2.0, 2.0, 0.0)
     assert [e.r for e in hk.equilibria(p)] == [e.r for e in hk.equilibria(p, kappa=7.0)]
 
 
@@ -253,9 +253,11 @@ def test_spiral_roots_anywhere_are_roots_and_odd_in_number(k, omega, R, k1, kapp
     assert rs == sorted(rs)
 
 
-def test_spiral_needs_kappa():
-    with pytest.raises(ValueError, match="`kappa` is required"):
-        hk.equilibria(hk.HerdingParams(1.0, 2.0, 2.0, 1.0))
+def test_spiral_kappa_defaults_to_the_paper_example_and_is_validated():
+    # kappa = None is the documented default kappa = 1 (herdkit.params.DEFAULT_KAPPA), not a guess
+    p = hk.HerdingParams(1.0, 2.0, 2.0, 1.0)
+    assert hk.equilibria(p) == hk.equilibria(p, kappa=1.0)
+    assert hk.params.DEFAULT_KAPPA == 1.0
     with pytest.raises(ValueError, match="`kappa` must be positive"):
         hk.equilibria(hk.HerdingParams(1.0, 2.0, 2.0, 1.0), kappa=-1.0)
     with pytest.raises(TypeError, match="`kappa` must be a real number"):
@@ -314,9 +316,9 @@ def test_conditions_values_bounds_and_holds():
     assert c["kappa_bound"].holds and c["kappa_bound"].value == 1.0
     assert c["circle_existence"].value == pytest.approx(1.0 / 16.0)
     assert not hk.conditions(hk.HerdingParams(1.0, 2.0, 2.0, 1.0), 1.5)["kappa_bound"].holds
-    no_kappa = hk.conditions(hk.HerdingParams(1.0, 2.0, 2.0, 1.0))
-    assert no_kappa["kappa_bound"].value is None and not no_kappa["kappa_bound"].holds
-    circle = hk.conditions(hk.HerdingParams(1.0, 2.0, 2.0))
+    default_kappa = hk.conditions(hk.HerdingParams(1.0, 2.0, 2.0, 1.0))  # kappa = DEFAULT_KAPPA = 1
+    assert default_kappa["kappa_bound"].value == 1.0 and default_kappa["kappa_bound"].holds
+    circle = hk.conditions(hk.HerdingParams(1.0, 2.0, 2.0, 0.0))
     assert circle["kappa_bound"].bound is None and not circle["spiral_gain"].applies
     assert circle["circle_existence"].applies
     d = c["spiral_gain"].to_dict()

@@ -61,7 +61,7 @@ def test_rotating_frame_figures_mark_the_equilibria():
 
 
 def test_circle_law_figures_draw_r_s1_r_s2_and_the_pursuer_circle():
-    p = hk.HerdingParams(1.0, circle.OMEGA, 2.0)
+    p = hk.HerdingParams(1.0, circle.OMEGA, 2.0, 0.0)
     eqs = {e.label: e for e in equilibria(p)}
     fig, values = circle._fig10(quality="quick")
     art = artists_by_gid(fig)
@@ -88,7 +88,7 @@ def test_cos_sin2_and_cubic_figures_use_computed_roots_and_extrema():
     assert art["hline:bound+"].get_ydata()[0] == pytest.approx(2 / (3 * math.sqrt(3)), rel=1e-12)
     assert values["max_cos_sin2"] == pytest.approx(2 / (3 * math.sqrt(3)), rel=1e-12)
     for omega in (1.0, 2.0):
-        eqs = {e.label: e for e in equilibria(hk.HerdingParams(1.0, omega, 2.0))}
+        eqs = {e.label: e for e in equilibria(hk.HerdingParams(1.0, omega, 2.0, 0.0))}
         ratio = 1.0 / (omega * 8.0)
         assert art[f"hline:ratio:omega={omega:g}"].get_ydata()[0] == pytest.approx(ratio)
         for label, e in eqs.items():
@@ -96,7 +96,7 @@ def test_cos_sin2_and_cubic_figures_use_computed_roots_and_extrema():
             assert x == e.psi and math.cos(x) * math.sin(x) ** 2 == pytest.approx(y, rel=1e-10)
     fig, values = theory._fig_cubic(omega=2.0)
     art = artists_by_gid(fig)
-    roots = circle_roots_trigonometric(hk.HerdingParams(1.0, 2.0, 2.0))
+    roots = circle_roots_trigonometric(hk.HerdingParams(1.0, 2.0, 2.0, 0.0))
     for name, root in zip(("r_s1", "r_s2", "r_s3"), roots):
         assert point(art[f"point:root:{name}"]) == (pytest.approx(root, rel=1e-12), 0.0)
     assert point(art["point:min"])[0] == pytest.approx(2 / math.sqrt(3), rel=1e-8)  # R/√3, found numerically
@@ -156,7 +156,7 @@ def test_numbers_match_equilibria_and_simulation(numbers):
     # errata E1 and E2 as verdicts
     assert by_id["fig9.psi_star"]["verdict"] == "differs" and by_id["fig9.psi_star"]["errata"] == "E1"
     assert f"{by_id['fig9.psi_star']['herdkit']:.4f}" == "1.1724"
-    s2 = {e.label: e for e in equilibria(hk.HerdingParams(1.0, 2.0, 2.0))}["r_s2"]
+    s2 = {e.label: e for e in equilibria(hk.HerdingParams(1.0, 2.0, 2.0, 0.0))}["r_s2"]
     assert by_id["fig11.r_s2"]["herdkit"] == s2.r and by_id["fig11.r_s2"]["verdict"] == "differs"
     assert by_id["fig11.r_s2.omega1"]["verdict"] == "reproduced"
     assert by_id["cubic.max"]["verdict"] == "differs"  # y(-R/√3) = 2R³/(3√3) + k/ω
@@ -189,7 +189,7 @@ def test_fig4_and_fig12_draw_the_roa_library_results():
     art = artists_by_gid(fig)
     ell = roa.omega_s(1.0, "quick")
     assert circle_radius(art["circle:pi-roa"]) == pytest.approx(pi_roa_radius(ell), rel=1e-12)
-    exact = circle_basin_boundary(hk.HerdingParams(1.0, 1.0, 2.0))
+    exact = circle_basin_boundary(hk.HerdingParams(1.0, 1.0, 2.0, 0.0))
     assert circle_radius(art["circle:exact-pi-roa"]) == pytest.approx(exact.pi_roa_radius, rel=1e-9)
     fig17, _ = theory._fig_singh17(quality="quick")
     b = artists_by_gid(fig17)["ellipse:omega_s"]

@@ -10,7 +10,7 @@ def test_valid_params_are_frozen_floats():
     p = hk.HerdingParams(k=1, omega=2, R=2, k1=1)
     assert p == hk.HerdingParams(1.0, 2.0, 2.0, 1.0)
     assert isinstance(p.k, float) and not p.is_circle_law
-    assert hk.HerdingParams(1, 2, 2).is_circle_law
+    assert hk.HerdingParams(1, 2, 2, 0.0).is_circle_law
     with pytest.raises(Exception):
         p.k = 3.0  # type: ignore[misc]
     assert hk.HerdingParams.from_dict(p.to_dict()) == p
@@ -35,9 +35,9 @@ def test_bad_params_named_in_message(kwargs, message):
 
 def test_non_numbers_are_type_errors():
     with pytest.raises(TypeError, match="`R` must be a real number, got str."):
-        hk.HerdingParams(k=1, omega=1, R="2")
+        hk.HerdingParams(k=1, omega=1, R="2", k1=0.0)
     with pytest.raises(TypeError, match="`k` must be a real number, got bool."):
-        hk.HerdingParams(k=True, omega=1, R=2)
+        hk.HerdingParams(k=True, omega=1, R=2, k1=0.0)
     with pytest.raises(ValueError, match="unknown parameter names"):
         hk.HerdingParams.from_dict({"k": 1, "omega": 1, "R": 1, "kappa": 1})
 

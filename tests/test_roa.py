@@ -13,7 +13,7 @@ from herdkit.roa import manifold
 from herdkit.roa.basin import basin
 from herdkit.roa.compare import compare_leader, compare_sweep
 
-CIRCLE = hk.HerdingParams(k=1.0, omega=1.0, R=2.0)  # paper Fig 12
+CIRCLE = hk.HerdingParams(k=1.0, omega=1.0, R=2.0, k1=0.0)  # paper Fig 12
 SPIRAL = hk.HerdingParams(k=1.0, omega=2.0, R=2.0, k1=1.0)
 
 
@@ -76,8 +76,11 @@ def test_optimiser_failure_and_bad_options_are_errors():
         lyap.leader_ellipse(CIRCLE, n_verify=10)
     with pytest.raises(ValueError, match="`margin` must be a finite number >= 0"):
         lyap.leader_ellipse(CIRCLE, margin=-1.0)
-    with pytest.raises(ValueError, match="`n_angles` must be an integer of at least 8"):
+    with pytest.raises(ValueError, match="`n_angles` must be at least 8"):
         lyap.kappa_sweep(SPIRAL, 3, n_angles=0)
+    # a float count is refused, not read as one kappa value
+    with pytest.raises(TypeError, match="`n` must be an integer"):
+        lyap.kappa_sweep(SPIRAL, 16.0)
 
 
 def test_ellipse_excludes_the_other_equilibria():
@@ -227,7 +230,7 @@ def test_spiral_leader_with_a_saddle_and_without():
 # ----------------------------------------------------------------- kappa sweep
 def test_kappa_sweep_admitted_starts_and_union_area():
     kappas = [0.1, 0.15, 0.2]  # where the ellipses do admit some starts (erratum E13)
-    sweep = lyap.kappa_sweep(SPIRAL, kappas, n_angles=360)
+    sweep = lyap.kappa_sweep(SPIRAL, kappas=kappas, n_angles=360)
     assert sweep.kappas.tolist() == kappas
     assert all(e.verified for e in sweep.ellipses)
     assert np.all(sweep.angle_fraction > 0.05) and np.all(sweep.angle_fraction < 1)
@@ -250,11 +253,13 @@ def test_kappa_sweep_admitted_starts_and_union_area():
 def test_bad_roa_inputs():
     c = lyap.kappa_upper_bound(SPIRAL)
     with pytest.raises(ValueError, match=r"every kappa must lie in \(0, c\]"):
-        lyap.kappa_sweep(SPIRAL, [0.5, c + 0.1])
+        lyap.kappa_sweep(SPIRAL, kappas=[0.5, c + 0.1])
     with pytest.raises(ValueError, match="no stable equilibrium"):
-        lyap.leader_ellipse(hk.HerdingParams(k=1.0, omega=0.1, R=2.0))
-    with pytest.raises(ValueError, match="`kappa`"):
-        lyap.leader_ellipse(SPIRAL)
+        lyap.leader_ellipse(hk.HerdingParams(k=1.0, omega=0.1, R=2.0, k1=0.0))
+    with pytest.raises(ValueError, match="`kappa` must be positive"):
+        lyap.leader_ellipse(SPIRAL, -1.0)
+    with pytest.raises(TypeError, match="`ellipse` must be a LyapunovEllipse or a HerdingParams"):
+        lyap.pi_roa_radius("ellipse")
     with pytest.raises(ValueError, match="must exceed 1"):
         lyap.kappa_upper_bound(hk.HerdingParams(k=1.0, omega=2.0, R=0.5, k1=1.0))
 
@@ -266,30 +271,36 @@ def run_cli(capsys, *argv):
     return code, out, err
 
 
+FIG12 = ("--k1", "0", "--omega", "1")  # the paper's Fig 12 example: the circle law, k = 1, omega = 1, R = 2
+
+
 def test_cli_roa_json(capsys, tmp_path):
-    code, out, err = run_cli(capsys, "roa", "--method", "lyapunov", "--json", "--plot", str(tmp_path / "e.png"))
+    code, out, err = run_cli(capsys, "roa", *FIG12, "--method", "lyapunov", "--json", "--plot", str(tmp_path / "e.png"))
     obj = json.loads(out)
     assert code == 0
     for key in ("A", "area", "verified", "worst_margin", "pi_roa_radius"):
         assert key in obj
     assert obj["verified"] is True and (tmp_path / "e.png").exists()
-    code, out, _ = run_cli(capsys, "roa", "--method", "manifold", "--json")
+    code, out, _ = run_cli(capsys, "roa", *FIG12, "--method", "manifold", "--json")
     obj = json.loads(out)
     assert obj["closed"] and len(obj["boundary"]) > 100 and obj["pi_roa_radius"] > 1.3
     code, out, _ = run_cli(capsys, "roa", "--method", "lyapunov", "--k1", "1", "--omega", "2", "--kappa", "1", "--json")
     obj = json.loads(out)
     assert obj["verified"] and "pi_roa_radius" not in obj and obj["kappa"] == 1.0
+    # the defaults are the paper's worked example: the same ellipse as --k1 1 --omega 2 --kappa 1
+    code, out_default, _ = run_cli(capsys, "roa", "--json")
+    assert code == 0 and json.loads(out_default)["A"] == obj["A"]
 
 
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["--k1", "1", "--omega", "2"], "needs `--kappa`"),
-        (["--omega", "0.1"], "no stable equilibrium"),
-        (["--kappa", "1"], "only apply to the spiral law"),
+        (["--k1", "0", "--omega", "0.1"], "no stable equilibrium"),
+        (["--k1", "0", "--kappa", "1"], "only apply to the spiral law"),
+        (["--compare"], "`--compare` for the spiral law needs `--sweep N`"),
         (["--k1", "1", "--omega", "2", "--sweep", "4", "--method", "manifold"], "`--sweep` only applies"),
         (["--method", "manifold", "--k1", "1", "--omega", "2", "--kappa", "1"], "has no saddle"),
-        (["--plot", "/nonexistent-dir/a.png"], "does not exist"),
+        ([*FIG12, "--plot", "/nonexistent-dir/a.png"], "does not exist"),
         (["--k1", "1", "--omega", "2", "--sweep", "1"], "`--sweep` must be at least 2"),
         (["--k1", "1", "--omega", "2", "--sweep", "4", "--kappa", "1"], "drop `--kappa`"),
     ],
@@ -300,7 +311,7 @@ def test_cli_roa_bad_input(capsys, argv, message):
 
 
 def test_cli_roa_compare_and_grid(capsys):
-    code, out, _ = run_cli(capsys, "roa", "--compare", "--grid", "80", "--json")
+    code, out, _ = run_cli(capsys, "roa", *FIG12, "--compare", "--grid", "80", "--json")
     c = json.loads(out)["comparison"]
     assert code == 0
     assert 0 < c["ellipse_over_exact"] < 1 and c["ellipse"]["pi_roa_radius"] <= c["exact"]["pi_roa_radius"]

@@ -77,7 +77,7 @@ def test_tight_reference_converges():
 
 
 def test_circle_law_pursuer_path_is_exact():
-    p = hk.HerdingParams(k=1.0, omega=2.0, R=2.0)
+    p = hk.HerdingParams(k=1.0, omega=2.0, R=2.0, k1=0.0)
     traj = hk.simulate(p, [[0.3, 0.1], [-0.2, -0.4], [0.5, -0.5]], 10.0)
     np.testing.assert_allclose(traj.pursuer_radius, 2.0)
     np.testing.assert_allclose(traj.path_length, 2.0 * 2.0 * traj.t, rtol=1e-9, atol=1e-12)
@@ -106,7 +106,7 @@ def test_time_within():
 
 # ------------------------------------------------------------------ events
 def test_circle_law_escape_is_proved_and_run_continues():
-    p = hk.HerdingParams(k=1.0, omega=0.1, R=2.0)  # k/(omega R^3) > 2/(3 sqrt 3): no equilibrium
+    p = hk.HerdingParams(k=1.0, omega=0.1, R=2.0, k1=0.0)  # k/(omega R^3) > 2/(3 sqrt 3): no equilibrium
     traj = hk.simulate(p, [[1.0, 0.5], [0.2, 0.1]], 50.0)
     assert traj.status is hk.Status.ESCAPED
     assert [e.evader for e in traj.events] == [0, 1]
@@ -122,7 +122,7 @@ def test_circle_law_escape_is_proved_and_run_continues():
 
 
 def test_escape_at_start_and_stop_on_escape():
-    p = hk.HerdingParams(k=1.0, omega=2.0, R=2.0)
+    p = hk.HerdingParams(k=1.0, omega=2.0, R=2.0, k1=0.0)
     traj = hk.simulate(p, [[3.0, 0.5], [0.2, 0.1]], 5.0)
     assert traj.events[0] == hk.Event("escape", 0, 0.0, "outside-circle")
     assert traj.t[-1] == 5.0
@@ -146,7 +146,7 @@ def test_collision_event_stops_without_nans():
     # k1 R_p > 1 the pursuer's radius shrinks faster and closes in (d^3 ~ t* - t).
     p = hk.HerdingParams(k=1.0, omega=1e-6, R=2.0, k1=5.0)
     traj = hk.simulate(p, [[1.8, 0.0], [0.5, 0.5]], 1.0)
-    assert traj.status is hk.Status.COLLISION
+    assert traj.status is hk.Status.COLLIDED
     (e,) = traj.events
     assert (e.kind, e.evader) == ("collision", 0)
     gap = np.hypot(*(traj.evaders[-1, 0] - traj.pursuer[-1]))
@@ -168,12 +168,12 @@ def test_collision_event_stops_without_nans():
         ([[0.1, 0.1]], 1.0, {"method": "Euler"}, ValueError, "`method` must be one of"),
         ([[0.1, 0.1]], 1.0, {"t_eval": [0.5, 0.2]}, ValueError, "`t_eval` must be strictly increasing."),
         ([[0.1, 0.1]], 1.0, {"t_eval": [0.5, 2.0]}, ValueError, "`t_eval` must lie within [0, t_final]"),
-        ([[0.1, 0.1]], 1.0, {"rtol": 0}, ValueError, "`rtol` must be positive"),
+        ([[0.1, 0.1]], 1.0, {"rtol": 0}, ValueError, "`rtol` must lie in [2.22e-14, 0.1]"),
     ],
 )
 def test_bad_input_messages(evaders, t_final, kwargs, error, message):
     with pytest.raises(error) as exc:
-        hk.simulate(hk.HerdingParams(k=1, omega=2, R=2), evaders, t_final, **kwargs)
+        hk.simulate(hk.HerdingParams(k=1, omega=2, R=2, k1=0.0), evaders, t_final, **kwargs)
     assert message in str(exc.value)
 
 
@@ -208,7 +208,7 @@ def test_save_load_round_trip(tmp_path):
 
 
 def test_events_survive_save_load(tmp_path):
-    traj = hk.simulate(hk.HerdingParams(k=1.0, omega=0.1, R=2.0), [[1.0, 0.5]], 30.0)
+    traj = hk.simulate(hk.HerdingParams(k=1.0, omega=0.1, R=2.0, k1=0.0), [[1.0, 0.5]], 30.0)
     back = hk.Trajectory.load(traj.save(tmp_path / "esc.npz"))
     assert back.events == traj.events and back.status is hk.Status.ESCAPED
 

@@ -59,7 +59,7 @@ def test_flock_jacobian_with_a_follower_at_the_missed_saddle():
     assert _rel_err(J_num, J_an) < 1e-8
     assert classify(np.linalg.eigvals(J_an))[0] == "saddle"
     with pytest.raises(ValueError, match="share the leader's pursuer radius"):
-        flock_jacobian(p, leader, followers=[hk.equilibria(hk.HerdingParams(1.0, 2.0, 2.0))[0]])
+        flock_jacobian(p, leader, followers=[hk.equilibria(hk.HerdingParams(1.0, 2.0, 2.0, 0.0))[0]])
 
 
 def test_complex_step_cannot_pass_through_the_model():
@@ -124,7 +124,7 @@ def test_analytic_jacobians_equal_numeric_ones_at_random_admissible_points(t):
 )
 def test_circle_law_jacobian_and_eigenvalue_formula(k, R, fraction):
     omega = k / (fraction * CIRCLE_EXISTENCE_BOUND * R**3)
-    p = hk.HerdingParams(k, omega, R)
+    p = hk.HerdingParams(k, omega, R, 0.0)
     stable_eq, saddle_eq = hk.equilibria(p)
     for eq in (stable_eq, saddle_eq):
         J_num = numeric_flock_jacobian(p, None, [eq.rpsi])
@@ -142,7 +142,7 @@ def test_circle_law_jacobian_and_eigenvalue_formula(k, R, fraction):
 
 def test_paper_circle_law_jacobian_entry_2_1_is_wrong():
     """Section 5.2 prints J(2,1) = -k R^2 cos^2(psi)/(R sin psi)^2; the model gives -k/(r R sin psi)^2."""
-    p = hk.HerdingParams(1.0, 2.0, 2.0)
+    p = hk.HerdingParams(1.0, 2.0, 2.0, 0.0)
     for eq in hk.equilibria(p):
         J_num = numeric_flock_jacobian(p, None, [eq.rpsi])
         c, s = math.cos(eq.psi), math.sin(eq.psi)
@@ -202,7 +202,7 @@ def test_classify():
 
 def test_stability_rejects_non_equilibrium():
     with pytest.raises(TypeError, match="`eq`"):
-        hk.stability(hk.HerdingParams(1.0, 2.0, 2.0), (0.1, 1.0))
+        hk.stability(hk.HerdingParams(1.0, 2.0, 2.0, 0.0), (0.1, 1.0))
 
 
 # ----------------------------------------------------------------- against simulation
@@ -239,7 +239,7 @@ def test_simulation_converges_to_the_spiral_equilibrium_at_the_predicted_rate():
 
 
 def test_simulation_near_the_circle_law_equilibria():
-    p = hk.HerdingParams(1.0, 2.0, 2.0)
+    p = hk.HerdingParams(1.0, 2.0, 2.0, 0.0)
     stable_eq, saddle_eq = hk.equilibria(p)
     s = hk.stability(p, stable_eq)
     # start near r_s2 in the rotating frame (t = 0: uv = xy)

@@ -26,7 +26,7 @@ from herdkit.sweep import (
 from herdkit.sweep._run import TEST_HOOK_ENV
 
 SPIRAL = hk.HerdingParams(k=1.0, omega=2.0, R=2.0, k1=1.0)
-CIRCLE = hk.HerdingParams(k=1.0, omega=1.0, R=2.0)
+CIRCLE = hk.HerdingParams(k=1.0, omega=1.0, R=2.0, k1=0.0)
 FIELDS = ("labels", "times", "status", "n_steps", "n_rhs")
 W1 = dict(kappa=1.0, psi0=0.0, extent=(-2.0, 2.0, -2.0, 2.0), t_final=100.0)
 
@@ -380,7 +380,7 @@ def test_monte_carlo_flocks_resume_and_match_direct_simulation(tmp_path, monkeyp
     assert (ens.info["run"]["computed"], ens.info["run"]["reused"]) == (3, 2)
     assert ens.final_uv.shape == (5, 6, 2) and ens.status.shape == (5, 6)
     # the same engine call on flock 3 alone: bit for bit
-    direct = simulate_flock(SPIRAL, random_flock(6, 1.2, 7, 3), np.array([60.0]), store=1)
+    direct = simulate_flock(SPIRAL, random_flock(6, 1.2, 7, 3), 60.0, t_eval=[60.0], store=1)
     np.testing.assert_array_equal(ens.final_uv[3], direct.final_uv)
     assert ens.kappa[3] == direct.kappa
     eq = hk.equilibria(SPIRAL, kappa=direct.kappa)[0]

@@ -1,4 +1,10 @@
-"""Argument checks shared by the API: one sentence naming the argument and what is valid."""
+"""Argument checks shared by the API: one sentence naming the argument and what is valid.
+
+Every public entry (library and command line) validates through these functions, so
+the same input gets the same rule and the same message everywhere. Names are written
+in backticks (`t_final`); the command line rewrites them into its option names
+(``--t-final``).
+"""
 
 from __future__ import annotations
 
@@ -7,14 +13,40 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["real", "positive"]
+__all__ = [
+    "real",
+    "positive",
+    "nonnegative",
+    "integer",
+    "tolerances",
+    "RTOL_MIN",
+    "RTOL_MAX",
+    "MAX_MEMORY",
+]
+
+MAX_MEMORY = 8 * 1024**3
+"""Largest working memory one call plans for (8 GiB): larger jobs are refused up front with
+the estimate, before anything is allocated; tile or stream them instead."""
+
+RTOL_MIN = 100 * np.finfo(float).eps
+"""Smallest relative tolerance accepted (100 machine epsilons, as SciPy's solvers; below it the
+step control cannot meet the tolerance, and SciPy would silently raise it)."""
+RTOL_MAX = 0.1
+"""Largest relative tolerance accepted: beyond it the error control no longer controls anything."""
+
+
+def _number(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"`{name}` must be a real number, got {type(value).__name__}.")
+    try:
+        return float(value)
+    except OverflowError:  # a Python int beyond double range
+        raise ValueError(f"`{name}` must be finite, got an integer with {len(str(abs(value)))} digits.") from None
 
 
 def real(name: str, value: Any) -> float:
     """``value`` as a finite float; TypeError for non-numbers (and bools), ValueError for NaN/inf."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"`{name}` must be a real number, got {type(value).__name__}.")
-    value = float(value)
+    value = _number(name, value)
     if not math.isfinite(value):
         raise ValueError(f"`{name}` must be finite, got {value}.")
     return value
@@ -22,9 +54,39 @@ def real(name: str, value: Any) -> float:
 
 def positive(name: str, value: Any) -> float:
     """``value`` as a positive finite float."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"`{name}` must be a real number, got {type(value).__name__}.")
-    value = float(value)
+    value = _number(name, value)
     if not math.isfinite(value) or value <= 0.0:
         raise ValueError(f"`{name}` must be positive and finite, got {value}.")
     return value
+
+
+def nonnegative(name: str, value: Any) -> float:
+    """``value`` as a finite float ≥ 0."""
+    value = _number(name, value)
+    if not math.isfinite(value) or value < 0.0:
+        raise ValueError(f"`{name}` must be zero or positive and finite, got {value}.")
+    return value
+
+
+def integer(name: str, value: Any, *, minimum: int | None = None, maximum: int | None = None, what: str = "") -> int:
+    """``value`` as an int within [minimum, maximum]; TypeError for non-integers (floats, bools)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"`{name}` must be an integer{what}, got {type(value).__name__}.")
+    value = int(value)
+    if minimum is not None and value < minimum:
+        raise ValueError(f"`{name}` must be at least {minimum}{what}, got {value}.")
+    if maximum is not None and value > maximum:
+        raise ValueError(f"`{name}` must be at most {maximum}{what}, got {value}.")
+    return value
+
+
+def tolerances(rtol: Any, atol: Any) -> tuple[float, float]:
+    """(rtol, atol) of an adaptive integrator: RTOL_MIN ≤ rtol ≤ RTOL_MAX, atol > 0, both finite."""
+    r = _number("rtol", rtol)
+    if not (math.isfinite(r) and RTOL_MIN <= r <= RTOL_MAX):
+        raise ValueError(
+            f"`rtol` must lie in [{RTOL_MIN:.3g}, {RTOL_MAX:g}] (100 machine epsilons up to a tolerance that still "
+            f"controls the error), got {r:g}."
+        )
+    a = positive("atol", atol)
+    return r, a

@@ -102,19 +102,19 @@ class Design:
         }
 
 
-def design_omega(*, k: float, R: float, radius: float, k1: float = 0.0, kappa: float | None = None) -> Design:
+def design_omega(params: HerdingParams, radius: float, *, kappa: float | None = None) -> Design:
     """ω that places the stable equilibrium of the farthest evader at ``radius`` (from eq. ``cubic_equation``).
 
     Parameters
     ----------
-    k, R : float
-        Repulsion strength and initial pursuer radius (> 0).
+    params : HerdingParams
+        The law whose k, R and k1 are kept; its ω is what is designed (the returned
+        ``Design.params`` carries the new ω).
     radius : float
         The requested equilibrium radius ε > 0.
-    k1 : float, default 0
-        Spiral gain; 0 is the circle law.
     kappa : float, optional
-        κ = r0(0), required for k1 > 0.
+        κ = r0(0) for the spiral law (default :data:`herdkit.params.DEFAULT_KAPPA`);
+        unused by the circle law.
 
     Returns
     -------
@@ -129,13 +129,16 @@ def design_omega(*, k: float, R: float, radius: float, k1: float = 0.0, kappa: f
 
     Examples
     --------
-    >>> from herdkit.design import design_omega
-    >>> round(design_omega(k=1.0, R=2.0, radius=0.1).omega, 6)
+    >>> import herdkit as hk
+    >>> round(hk.design_omega(hk.HerdingParams(k1=0.0), radius=0.1).omega, 6)
     2.506266
     """
-    k, R, eps = _positive("k", k), _positive("R", R), _positive("radius", radius)
-    probe = HerdingParams(k, 1.0, R, k1)  # validates k1; ω is replaced below
-    kappa = _check_kappa(probe, kappa, required=True)
+    if not isinstance(params, HerdingParams):
+        raise TypeError(f"`params` must be a HerdingParams, got {type(params).__name__}.")
+    k, R = params.k, params.R
+    eps = _positive("radius", radius)
+    probe = params
+    kappa = _check_kappa(probe, kappa)
     if probe.is_circle_law:
         pursuer_radius = R
         if eps >= R:
@@ -244,10 +247,11 @@ class RateDesign:
         }
 
 
-def design_circle_rate(*, k: float, radius: float, rate: float) -> RateDesign:
+def design_circle_rate(params: HerdingParams, radius: float, rate: float) -> RateDesign:
     """Circle law: R and ω giving the stable equilibrium at ``radius`` with convergence ``rate``.
 
-    Solves circle_rate(R) = ρ for R (both branches, :func:`scipy.optimize.brentq`),
+    ``params`` gives k and must be the circle law (k1 = 0); its R and ω are what is
+    designed. Solves circle_rate(R) = ρ for R (both branches, :func:`scipy.optimize.brentq`),
     then ω = k/(ε(R² − ε²)) (the paper's remark after Theorem 23 on controlling radius
     and rate independently).
 
@@ -256,7 +260,11 @@ def design_circle_rate(*, k: float, radius: float, rate: float) -> RateDesign:
     ValueError
         When ``rate`` exceeds the maximum achievable at ``radius``.
     """
-    k, eps, rho = _positive("k", k), _positive("radius", radius), _positive("rate", rate)
+    if not isinstance(params, HerdingParams):
+        raise TypeError(f"`params` must be a HerdingParams, got {type(params).__name__}.")
+    if not params.is_circle_law:
+        raise ValueError(f"the rate design is for the circle law: give k1 = 0 (got k1 = {params.k1:g}).")
+    k, eps, rho = params.k, _positive("radius", radius), _positive("rate", rate)
     max_rate, R_best = max_circle_rate(k=k, radius=eps)
     if rho > max_rate:
         raise ValueError(
@@ -275,7 +283,7 @@ def design_circle_rate(*, k: float, radius: float, rate: float) -> RateDesign:
         solutions.append(brentq(f, R_best, hi, xtol=1e-14 * eps, rtol=1e-14) if f(R_best) > 0.0 else R_best)
     alternatives = tuple((float(R), k / (eps * (R * R - eps * eps))) for R in sorted(solutions))
     R_chosen = alternatives[-1][0]
-    design = design_omega(k=k, R=R_chosen, radius=eps)
+    design = design_omega(HerdingParams(k, params.omega, R_chosen, 0.0), eps)
     return RateDesign(design, R_chosen, design.omega, alternatives, max_rate, R_best)
 
 
@@ -401,13 +409,13 @@ def omega_limit_table(params: HerdingParams, kappa: float | None = None, omegas:
     params : HerdingParams
         k, R, k1 are used; its ω is the default first entry.
     kappa : float, optional
-        Required for k1 > 0.
+        κ for the spiral law (default :data:`herdkit.params.DEFAULT_KAPPA`).
     omegas : array_like, optional
         Positive angular velocities; default ``params.omega * 2**arange(12)``.
     """
     if not isinstance(params, HerdingParams):
         raise TypeError(f"`params` must be a HerdingParams, got {type(params).__name__}.")
-    kappa = _check_kappa(params, kappa, required=True)
+    kappa = _check_kappa(params, kappa)
     ws = params.omega * 2.0 ** np.arange(12) if omegas is None else np.asarray(omegas, dtype=float).ravel()
     if ws.size == 0 or not np.all(np.isfinite(ws)) or np.any(ws <= 0.0):
         raise ValueError("`omegas` must be a non-empty array of positive finite angular velocities.")

@@ -28,9 +28,9 @@ where g vanishes is a double (tangential) root. g uses only logarithms, so nothi
 overflows however large r gets. This also proves the first claim of Lemma 2: at most
 three positive roots, and an odd number counted with multiplicity.
 
-Results are numbered as LaTeX numbers the paper's source (one shared counter); the
-table in ``docs/errata.md`` maps them to issue 3's numbers (Lemma 2 here is its
-Lemma 1, Theorem 13 its Theorem 9, Theorem 15 its Theorem 10, Lemma 19 its Lemma 16).
+Results are numbered as the paper's LaTeX source numbers them (theorems, lemmas,
+corollaries, propositions, remarks and problems share one counter); ``docs/errata.md``
+lists each result with its LaTeX label.
 """
 
 from __future__ import annotations
@@ -42,7 +42,8 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from .params import HerdingParams
+from ._validate import positive
+from .params import DEFAULT_KAPPA, HerdingParams, check_spiral_length
 
 __all__ = [
     "CIRCLE_EXISTENCE_BOUND",
@@ -74,20 +75,15 @@ def _check_params(params: Any) -> HerdingParams:
     return params
 
 
-def _check_kappa(params: HerdingParams, kappa: Any, *, required: bool) -> float | None:
-    """κ as a float; required for the spiral law, ignored (but validated if given) for the circle law."""
+def _check_kappa(params: HerdingParams, kappa: Any, *, required: bool = True) -> float | None:
+    """κ as a float. For the spiral law κ = None means :data:`herdkit.params.DEFAULT_KAPPA` (the
+    paper's worked example) when ``required``; for the circle law κ plays no role (validated if given)."""
     if kappa is None:
         if required and not params.is_circle_law:
-            raise ValueError(
-                "`kappa` is required for the spiral law (k1 > 0): give κ = r0(0), the initial radius "
-                "of the farthest evader (e.g. kappa=1.0)."
-            )
+            return DEFAULT_KAPPA
         return None
-    if isinstance(kappa, bool) or not isinstance(kappa, (int, float, np.integer, np.floating)):
-        raise TypeError(f"`kappa` must be a real number, got {type(kappa).__name__}.")
-    kappa = float(kappa)
-    if not math.isfinite(kappa) or kappa <= 0.0:
-        raise ValueError(f"`kappa` must be positive and finite (it is the radius r0(0)), got {kappa}.")
+    kappa = positive("kappa", kappa)
+    check_spiral_length(params, "kappa", kappa)
     return kappa
 
 
@@ -157,7 +153,7 @@ def conditions(params: HerdingParams, kappa: float | None = None) -> dict[str, C
     dict of str to Condition
     """
     params = _check_params(params)
-    kappa = _check_kappa(params, kappa, required=False)
+    kappa = _check_kappa(params, kappa)
     k1, R = params.k1, params.R
     spiral = not params.is_circle_law
     gain = 2.0 * k1 * k1 * R * R
@@ -534,7 +530,7 @@ def equilibria(params: HerdingParams, kappa: float | None = None) -> list[Equili
     >>> import herdkit as hk
     >>> [round(e.r, 4) for e in hk.equilibria(hk.HerdingParams(1, 2, 2, 1), kappa=1.0)]
     [0.4458]
-    >>> [e.label for e in hk.equilibria(hk.HerdingParams(1, 2, 2))]
+    >>> [e.label for e in hk.equilibria(hk.HerdingParams(1, 2, 2, 0.0))]
     ['r_s2', 'r_s1']
     """
     return list(equilibrium_report(params, kappa).equilibria)

@@ -10,30 +10,61 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.integrate import solve_ivp
+from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau
 
 from . import frames
-from ._validate import positive as _positive
+from ._progress import Progress, check_progress, reporter
+from ._validate import MAX_MEMORY, integer, positive as _positive, tolerances
 from .dynamics import pursuer_radius, pursuer_xy, radial_velocity, rhs_uv, rhs_xy
-from .params import HerdingParams, as_flock, kappa_of, leader_of
+from .params import (
+    HerdingParams,
+    as_flock,
+    check_atol,
+    check_collision_distance,
+    default_collision_distance,
+    default_escape_radius,
+    kappa_of,
+    leader_of,
+)
 from .trajectory import Event, Status, Trajectory
 
-__all__ = ["simulate", "DEFAULT_SAMPLES", "escape_bound", "default_collision_distance"]
+__all__ = [
+    "simulate",
+    "DEFAULT_SAMPLES",
+    "DEFAULT_MAX_STEPS",
+    "MAX_PHASE",
+    "escape_bound",
+    "default_collision_distance",
+    "check_simulation_size",
+]
 
 DEFAULT_SAMPLES = 1001
 """Number of uniform output samples on [0, t_final] when ``t_eval`` is not given."""
 
-_METHODS = ("DOP853", "RK45", "RK23", "Radau", "BDF", "LSODA")
+DEFAULT_MAX_STEPS = 1_000_000
+"""Step budget of one :func:`simulate` call (a few minutes for a small flock)."""
+
+MAX_PHASE = 2.0**40
+"""Largest pursuer angle ω·t_final (rad) accepted: beyond about 10¹² rad double precision
+keeps fewer than four digits of the angle ωt, so the pursuer's position is noise."""
+
+_METHODS = {"DOP853": DOP853, "RK45": RK45, "RK23": RK23, "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
 
 
-def default_collision_distance(params: HerdingParams) -> float:
-    """10⁻³ · R: closer than this to the pursuer an evader has collided (the model is singular there).
+def check_simulation_size(n_evaders: int, n_samples: int) -> None:
+    """Refuse a run whose outputs and solver state would not fit in :data:`MAX_MEMORY`.
 
-    The approach to a collision is a finite-time singularity (d³ ∝ t* − t), so much
-    smaller distances fall below the time resolution of double precision. The
-    reference path and the engine share this default.
+    The state has 2n + 1 components (positions and the pursuer's path length); the
+    outputs hold every sample of it a few times over (solver output, assembled
+    trajectory, frame conversions), the solver about 20 stage vectors.
     """
-    return 1e-3 * params.R
+    need = 8.0 * (2.0 * n_evaders + 1.0) * (4.0 * n_samples + 40.0)
+    if need > MAX_MEMORY:
+        raise ValueError(
+            f"`evaders`: {n_evaders} evaders with {n_samples} output samples would need about "
+            f"{need / 1024**3:.3g} GiB, more than the {MAX_MEMORY / 1024**3:.0f} GiB allowed; ask for fewer samples "
+            f"(`t_eval`), or use herdkit.engine.simulate_flock, which keeps or streams a subset."
+        )
 
 
 def escape_bound(params: HerdingParams, evaders: ArrayLike, escape_radius: float | None = None) -> tuple[float, str]:
@@ -51,17 +82,22 @@ def escape_bound(params: HerdingParams, evaders: ArrayLike, escape_radius: float
     if params.is_circle_law:
         return params.R, "outside-circle"
     if escape_radius is None:
-        bound = 10.0 * max(params.R, r_max)
+        bound = default_escape_radius(params, r_max)
     else:
         bound = _positive("escape_radius", escape_radius)
         if bound <= r_max:
             raise ValueError(
                 f"`escape_radius` must exceed the initial radius of every evader ({r_max:g}), got {bound:g}."
             )
-    if params.k1 * (bound - r_max) + math.log(params.R) > 700.0:
+    # r_p = R e^{k1 (r0 - κ)} with κ ≤ r_max must stay below the double range (e^709).
+    largest = r_max + (700.0 - math.log(params.R)) / params.k1
+    if bound > largest:
+        given = "the default escape radius 10 max(R, r_i(0))" if escape_radius is None else "`escape_radius`"
+        fix = (f"give `escape_radius` of at most {largest:.6g}" if largest > r_max
+               else "give a smaller R or k1")
         raise ValueError(
-            f"`escape_radius` = {bound:g} would make the pursuer radius R e^(k1 (r0 - kappa)) overflow; "
-            "give a smaller escape_radius."
+            f"{given} = {bound:g} would make the pursuer radius R e^(k1 (r0 - kappa)) overflow (k1 = {params.k1:g}, "
+            f"R = {params.R:g}); {fix}."
         )
     return bound, "escape-radius"
 
@@ -80,6 +116,8 @@ def simulate(
     escape_radius: float | None = None,
     stop_on_escape: bool = False,
     max_step: float = np.inf,
+    max_steps: int = DEFAULT_MAX_STEPS,
+    progress: Progress = None,
 ) -> Trajectory:
     """Simulate n evaders herded by one pursuer (paper eqs. (1), (3)).
 
@@ -92,7 +130,8 @@ def simulate(
         (ties: lowest index) is the leader whose radius feeds the spiral law; its
         radius is κ.
     t_final : float
-        Final time, > 0.
+        Final time, > 0, with ω·t_final ≤ :data:`MAX_PHASE` (beyond it double precision
+        cannot resolve the pursuer's angle).
     frame : {"uv", "xy"}
         Frame the equations are integrated in: the time-invariant rotating frame
         (eq. (7), default) or the inertial frame (eq. (4)). Results are always
@@ -101,13 +140,14 @@ def simulate(
         Increasing output times in [0, t_final]; default 1001 uniform samples.
     rtol, atol : float
         Tolerances of the integrator (defaults tight: this is the reference path).
+        ``rtol`` lies in [100 ε, 0.1]; ``atol`` is below ``collision_distance``.
     method : str
-        Any explicit or implicit ``solve_ivp`` method; default DOP853.
+        Any ``scipy.integrate`` solver class name: DOP853 (default), RK45, RK23,
+        Radau, BDF, LSODA.
     collision_distance : float, optional
         An evader closer than this to the pursuer has collided (the model is
-        singular there) and the run stops. Default 1e-3 · R: the approach to a
-        collision is a finite-time singularity (d³ ∝ t* − t), so much smaller
-        distances fall below the time resolution of double precision.
+        singular there) and the run stops. Default 1e-3 · R
+        (:func:`herdkit.params.default_collision_distance`); must be below R.
     escape_radius : float, optional
         Spiral law only: the radius at which an evader is declared escaped (see
         :func:`escape_bound`). Under the circle law escape is proved at r ≥ R.
@@ -117,6 +157,12 @@ def simulate(
         pursuer radius then diverges and the run stops.
     max_step : float
         Largest step of the integrator.
+    max_steps : int
+        Step budget (default :data:`DEFAULT_MAX_STEPS`). A run that spends it ends
+        with status ``MAX_STEPS`` at the last step reached, its samples kept.
+    progress : bool or callable, optional
+        True: a bar on stderr in units of simulated time; a callable is called with
+        the simulated time advanced since its last call.
 
     Returns
     -------
@@ -124,6 +170,12 @@ def simulate(
         Its ``status`` and ``message`` say how the run ended; ``events`` lists every
         collision and escape. Positions never contain NaN: a run that cannot go on
         ends at its last good sample.
+
+    Notes
+    -----
+    The integration is SciPy's solver class stepped one step at a time, with output
+    at ``t_eval`` from its dense output and events located by ``brentq`` on it, as
+    ``solve_ivp`` does; stepping it here adds the step budget and the progress report.
 
     Examples
     --------
@@ -137,19 +189,30 @@ def simulate(
         raise TypeError(f"`params` must be a HerdingParams, got {type(params).__name__}.")
     flock = as_flock(evaders)
     t_final = _positive("t_final", t_final)
+    if params.omega * t_final > MAX_PHASE:
+        raise ValueError(
+            f"`t_final` = {t_final:g} is beyond what double precision resolves at omega = {params.omega:g}: the "
+            f"pursuer's angle omega*t would reach {params.omega * t_final:.3g} rad (at most {MAX_PHASE:.3g}); give a "
+            f"t_final of at most {MAX_PHASE / params.omega:.3g}."
+        )
     if frame not in ("uv", "xy"):
         raise ValueError(f"`frame` must be 'uv' or 'xy', got {frame!r}.")
     if method not in _METHODS:
         raise ValueError(f"`method` must be one of {', '.join(_METHODS)}, got {method!r}.")
-    rtol = _positive("rtol", rtol)
-    atol = _positive("atol", atol)
+    rtol, atol = tolerances(rtol, atol)
     if max_step != np.inf:
         max_step = _positive("max_step", max_step)
-    delta = default_collision_distance(params) if collision_distance is None else _positive("collision_distance", collision_distance)
+    max_steps = integer("max_steps", max_steps, minimum=1)
+    check_progress(progress)
+    delta = check_collision_distance(params, collision_distance)
+    check_atol(atol, collision_distance=delta)
     if t_eval is None:
         samples = np.linspace(0.0, t_final, DEFAULT_SAMPLES)
     else:
-        samples = np.asarray(t_eval, dtype=float)
+        try:
+            samples = np.asarray(t_eval, dtype=float)
+        except (TypeError, ValueError):
+            raise TypeError("`t_eval` must be a 1-D array of times.") from None
         if samples.ndim != 1 or samples.size == 0:
             raise ValueError("`t_eval` must be a non-empty 1-D array of times.")
         if not np.all(np.isfinite(samples)):
@@ -158,8 +221,10 @@ def simulate(
             raise ValueError("`t_eval` must be strictly increasing.")
         if samples[0] < 0 or samples[-1] > t_final:
             raise ValueError(f"`t_eval` must lie within [0, t_final] = [0, {t_final:g}].")
-
+    if not isinstance(stop_on_escape, bool):
+        raise TypeError(f"`stop_on_escape` must be True or False, got {type(stop_on_escape).__name__}.")
     n = flock.shape[0]
+    check_simulation_size(n, samples.size)
     leader = leader_of(flock)
     kappa = kappa_of(flock)
     d0 = np.hypot(flock[:, 0] - params.R, flock[:, 1])
@@ -172,15 +237,11 @@ def simulate(
     bound, rule = escape_bound(params, flock, escape_radius)
     omega, k1 = params.omega, params.k1
 
-    def unpack(t: float, y: np.ndarray) -> np.ndarray:
-        """State → flock positions in the integration frame, shape (n, 2)."""
-        return y[: 2 * n].reshape(n, 2)
-
     def to_uv(t: float, pos: np.ndarray) -> np.ndarray:
         return pos if frame == "uv" else frames.xy_to_uv(pos, t, omega)
 
     def fun(t: float, y: np.ndarray) -> np.ndarray:
-        pos = unpack(t, y)
+        pos = y[: 2 * n].reshape(n, 2)
         vel = rhs_uv(pos, params, kappa, leader) if frame == "uv" else rhs_xy(t, pos, params, kappa, leader)
         lead_rdot = radial_velocity(pos[leader], vel[leader])
         rp = pursuer_radius(math.hypot(pos[leader, 0], pos[leader, 1]), params, kappa)
@@ -190,27 +251,24 @@ def simulate(
     escaped = np.zeros(n, dtype=bool)
 
     def pursuer_distance(t: float, y: np.ndarray) -> np.ndarray:
-        uv = to_uv(t, unpack(t, y))
+        uv = to_uv(t, y[: 2 * n].reshape(n, 2))
         rp = pursuer_radius(math.hypot(uv[leader, 0], uv[leader, 1]), params, kappa)
         return np.hypot(uv[:, 0] - rp, uv[:, 1])
-
-    def collision(t: float, y: np.ndarray) -> float:
-        return float(np.min(pursuer_distance(t, y)) - delta)
-
-    collision.terminal = True  # type: ignore[attr-defined]
-    collision.direction = -1  # type: ignore[attr-defined]
 
     def radii(y: np.ndarray) -> np.ndarray:
         pos = y[: 2 * n].reshape(n, 2)
         return np.hypot(pos[:, 0], pos[:, 1])
+
+    def collision(t: float, y: np.ndarray) -> float:
+        return float(np.min(pursuer_distance(t, y)) - delta)
 
     def escape(t: float, y: np.ndarray) -> float:
         if escaped.all():
             return -1.0
         return float(np.max(radii(y)[~escaped]) - bound)
 
-    escape.terminal = True  # type: ignore[attr-defined]
-    escape.direction = 1  # type: ignore[attr-defined]
+    def must_stop_on_escape(i: int) -> bool:
+        return stop_on_escape or (i == leader and not params.is_circle_law)
 
     y0 = np.concatenate([flock.ravel(), [0.0]])
     events: list[Event] = []
@@ -218,81 +276,86 @@ def simulate(
     out_y: list[np.ndarray] = []
     status = Status.COMPLETED
     message = ""
-    nfev = 0
-    t0 = 0.0
     stop_reason = ""
+    stats = {"nfev": 0, "steps": 0}
 
     # Evaders that start escaped (circle law: r_i(0) >= R).
-    start_out = np.flatnonzero(radii(y0) >= bound)
-    for i in start_out:
+    for i in np.flatnonzero(radii(y0) >= bound):
         events.append(Event("escape", int(i), 0.0, rule))
         escaped[i] = True
 
-    def must_stop_on_escape(i: int) -> bool:
-        return stop_on_escape or (i == leader and not params.is_circle_law)
-
-    if any(must_stop_on_escape(e.evader) for e in events):
-        out_t.append(np.array([0.0]))
-        out_y.append(y0[:, None])
-        status = Status.ESCAPED
-        stop_reason = "stopped at t = 0"
-    else:
-        first = True
-        while True:
-            grid = samples[samples >= t0] if first else samples[samples > t0]
-            first = False
-            sol = solve_ivp(
-                fun,
-                (t0, t_final),
-                y0,
-                method=method,
-                t_eval=grid,
-                events=[collision, escape],
-                rtol=rtol,
-                atol=atol,
-                max_step=max_step,
-            )
-            nfev += int(sol.nfev)
-            good = np.all(np.isfinite(sol.y), axis=0)
-            out_t.append(sol.t[good])
-            out_y.append(sol.y[:, good])
-            if sol.status == -1 or not good.all():
-                status = Status.FAILED
-                t_last = float(sol.t[good][-1]) if good.any() else t0
-                message = f"The integrator failed after t = {t_last:g}: {sol.message}"
-                break
-            if sol.status == 0:
-                break
-            if sol.t_events[0].size:
-                te, ye = float(sol.t_events[0][0]), sol.y_events[0][0]
-                i = int(np.argmin(pursuer_distance(te, ye)))
-                events.append(Event("collision", i, te, "collision-distance"))
-                out_t.append(np.array([te]))
-                out_y.append(ye[:, None])
-                status = Status.COLLISION
-                break
-            te, ye = float(sol.t_events[1][0]), sol.y_events[1][0]
-            r = np.where(escaped, -np.inf, radii(ye))
-            i = int(np.argmax(r))
-            events.append(Event("escape", i, te, rule))
-            escaped[i] = True
-            if must_stop_on_escape(i):
-                out_t.append(np.array([te]))
-                out_y.append(ye[:, None])
-                status = Status.ESCAPED
-                stop_reason = f"stopped at t = {te:g}"
-                break
-            t0, y0 = te, ye
+    # Overflow and invalid arithmetic are detected on the state (non-finite), not warned about.
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"), reporter(
+        progress, total=t_final, unit="t", desc="herdkit simulate"
+    ) as bar:
+        if any(must_stop_on_escape(e.evader) for e in events):
+            out_t.append(np.array([0.0]))
+            out_y.append(y0[:, None])
+            status = Status.ESCAPED
+            stop_reason = "stopped at t = 0"
+        else:
+            t0, first = 0.0, True
+            while True:
+                grid = samples[samples >= t0] if first else samples[samples > t0]
+                seg = _integrate(_METHODS[method], fun, t0, y0, t_final, grid, (collision, escape), (-1, 1),
+                                 rtol=rtol, atol=atol, max_step=max_step, steps_left=max_steps - stats["steps"],
+                                 bar=bar, include_start=first)
+                first = False
+                stats["nfev"] += seg.nfev
+                stats["steps"] += seg.steps
+                out_t.append(seg.t)
+                out_y.append(seg.y)
+                if seg.outcome == "failed":
+                    status = Status.FAILED
+                    message = f"The integrator failed after t = {seg.t_last:g}: {seg.message}"
+                    break
+                if seg.outcome == "budget":
+                    status = Status.MAX_STEPS
+                    message = (
+                        f"The step budget max_steps = {max_steps} ran out at t = {seg.t_last:g} of t_final = "
+                        f"{t_final:g}; raise max_steps or shorten t_final."
+                    )
+                    break
+                if seg.outcome == "done":
+                    break
+                te, ye = seg.t_event, seg.y_event
+                if seg.event == 0:
+                    i = int(np.argmin(pursuer_distance(te, ye)))
+                    events.append(Event("collision", i, te, "collision-distance"))
+                    out_t.append(np.array([te]))
+                    out_y.append(ye[:, None])
+                    status = Status.COLLIDED
+                    break
+                r = np.where(escaped, -np.inf, radii(ye))
+                i = int(np.argmax(r))
+                events.append(Event("escape", i, te, rule))
+                escaped[i] = True
+                if must_stop_on_escape(i):
+                    out_t.append(np.array([te]))
+                    out_y.append(ye[:, None])
+                    status = Status.ESCAPED
+                    stop_reason = f"stopped at t = {te:g}"
+                    break
+                t0, y0 = te, ye
 
     t_all = np.concatenate(out_t)
     y_all = np.concatenate(out_y, axis=1)
+    if t_all.size == 0:  # nothing could be computed, not even the start: keep the initial state
+        t_all, y_all = np.array([0.0]), np.concatenate([flock.ravel(), [0.0]])[:, None]
     # A terminal event can coincide with a t_eval sample; keep one copy.
     keep = np.concatenate([[True], np.diff(t_all) > 0])
     t_all, y_all = t_all[keep], y_all[:, keep]
     pos = y_all[: 2 * n].T.reshape(-1, n, 2)
     xy = pos if frame == "xy" else frames.uv_to_xy(pos, t_all[:, None], omega)
     r_lead = np.hypot(xy[:, leader, 0], xy[:, leader, 1])
-    pursuer = pursuer_xy(t_all, r_lead, params, kappa)
+    with np.errstate(over="ignore"):
+        pursuer = pursuer_xy(t_all, r_lead, params, kappa)
+    if not np.all(np.isfinite(pursuer)):  # the spiral law's radius overflowed with the leader's
+        good = np.all(np.isfinite(pursuer), axis=-1)
+        last = int(np.flatnonzero(good)[-1]) if good.any() else 0
+        t_all, xy, pursuer, y_all = t_all[: last + 1], xy[: last + 1], pursuer[: last + 1], y_all[:, : last + 1]
+        status = Status.FAILED
+        message = f"The pursuer radius R e^(k1 (r0 - kappa)) overflowed after t = {t_all[-1]:g}."
     path_length = y_all[2 * n]
 
     escapes = [e for e in events if e.kind == "escape"]
@@ -312,7 +375,7 @@ def simulate(
         message = (
             f"{len(escapes)} evader(s) escaped; first: evader {first_e.evader} ({who}at t = {first_e.t:g}) {why}; {tail}."
         )
-    elif status is Status.COLLISION:
+    elif status is Status.COLLIDED:
         c = events[-1]
         message = (
             f"Stopped at t = {c.t:g}: evader {c.evader} came within collision_distance = {delta:g} of the pursuer, "
@@ -323,7 +386,9 @@ def simulate(
         "method": method,
         "rtol": rtol,
         "atol": atol,
-        "nfev": nfev,
+        "nfev": stats["nfev"],
+        "steps": stats["steps"],
+        "max_steps": max_steps,
         "collision_distance": delta,
         "escape_radius": bound,
         "escape_rule": rule,
@@ -342,3 +407,95 @@ def simulate(
         t_final=t_final,
         info=info,
     )
+
+
+class _Segment:
+    """What :func:`_integrate` returns: samples, and how and where the segment ended."""
+
+    __slots__ = ("t", "y", "outcome", "event", "t_event", "y_event", "t_last", "message", "nfev", "steps")
+
+    def __init__(self, **kw):
+        for k in self.__slots__:
+            setattr(self, k, kw.get(k))
+
+
+def _integrate(solver_cls, fun, t0, y0, t_bound, grid, events, directions, *, rtol, atol, max_step, steps_left,
+               bar, include_start) -> _Segment:
+    """Step ``solver_cls`` from t0 towards t_bound, as ``solve_ivp`` does, within a step budget.
+
+    Outputs at the ``grid`` times come from the solver's dense output; the first
+    terminal event (sign change of ``events[j]`` in ``directions[j]``) is located by
+    ``brentq`` on the dense output (xtol = rtol = 4 ε, as in SciPy). ``outcome`` is
+    ``"done"``, ``"event"``, ``"budget"`` or ``"failed"`` (a solver failure or a state
+    that stopped being finite; the samples end at the last finite one).
+    """
+    from scipy.optimize import brentq
+
+    ts: list[np.ndarray] = []
+    ys: list[np.ndarray] = []
+    nfev0 = 0
+
+    def done(outcome, t_last, **kw):
+        t = np.concatenate(ts) if ts else np.zeros(0)
+        y = np.concatenate(ys, axis=1) if ys else np.zeros((y0.size, 0))
+        nfev = getattr(solver, "nfev", 0) if solver is not None else nfev0
+        return _Segment(t=t, y=y, outcome=outcome, t_last=t_last, nfev=nfev, steps=steps, **kw)
+
+    steps = 0
+    solver = None
+    f0 = fun(t0, y0)
+    if not np.all(np.isfinite(f0)):
+        if include_start and grid.size and grid[0] == t0:
+            ts.append(np.array([t0]))
+            ys.append(y0[:, None])
+        return done("failed", t0, message="the right-hand side is not finite at the start (the parameters are "
+                                            "beyond double precision)")
+    if include_start and grid.size and grid[0] == t0:
+        ts.append(np.array([t0]))
+        ys.append(y0[:, None])
+        grid = grid[1:]
+    if t0 >= t_bound:
+        return done("done", t0)
+    try:
+        solver = solver_cls(fun, t0, y0, t_bound, rtol=rtol, atol=atol, max_step=max_step)
+    except ValueError as exc:  # SciPy refuses the setup (e.g. a first step below the time resolution)
+        return done("failed", t0, message=str(exc))
+    g = [e(t0, y0) for e in events]
+    i_out = 0
+    t_reported = t0
+    while True:
+        if steps >= steps_left:
+            return done("budget", float(solver.t))
+        msg = solver.step()
+        steps += 1
+        if solver.status == "failed":
+            return done("failed", float(solver.t), message=msg or "step failed")
+        t_old, t_new, y_new = float(solver.t_old), float(solver.t), solver.y
+        if not np.all(np.isfinite(y_new)):
+            return done("failed", t_old, message="the state stopped being finite (the right-hand side overflowed)")
+        sol = None
+        g_new = [e(t_new, y_new) for e in events]
+        hit = None
+        for j, (a, b, d) in enumerate(zip(g, g_new, directions)):
+            if (d > 0 and a <= 0 <= b) or (d < 0 and a >= 0 >= b):
+                if sol is None:
+                    sol = solver.dense_output()
+                te = brentq(lambda t: events[j](t, sol(t)), t_old, t_new, xtol=4 * np.finfo(float).eps,
+                            rtol=4 * np.finfo(float).eps)
+                if hit is None or te < hit[1]:
+                    hit = (j, te)
+        t_stop = hit[1] if hit is not None else t_new
+        i_new = int(np.searchsorted(grid, t_stop, side="right"))
+        if i_new > i_out:
+            if sol is None:
+                sol = solver.dense_output()
+            ts.append(grid[i_out:i_new])
+            ys.append(sol(grid[i_out:i_new]))
+            i_out = i_new
+        bar.update(t_stop - t_reported)
+        t_reported = t_stop
+        if hit is not None:
+            return done("event", hit[1], event=hit[0], t_event=float(hit[1]), y_event=sol(hit[1]))
+        g = g_new
+        if solver.status == "finished":
+            return done("done", t_new)

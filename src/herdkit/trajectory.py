@@ -29,17 +29,24 @@ class Status(str, enum.Enum):
     ``ESCAPED``
         At least one evader escaped (see :class:`Event`); the run either went on to
         ``t_final`` with the others or stopped, as the message says.
-    ``COLLISION``
+    ``COLLIDED``
         An evader came within ``collision_distance`` of the pursuer, where the model
         is singular; the run stopped there.
+    ``MAX_STEPS``
+        The step budget ``max_steps`` ran out before ``t_final``; the trajectory ends
+        where the budget did (raise ``max_steps`` or shorten ``t_final``).
     ``FAILED``
-        The integrator failed (its message is repeated); the trajectory ends at the
-        last good sample.
+        The integrator failed (its message is repeated) or the state stopped being
+        finite; the trajectory ends at the last good sample.
+
+    Member names agree with :class:`herdkit.engine.Status` where the meaning agrees
+    (ESCAPED, COLLIDED, MAX_STEPS).
     """
 
     COMPLETED = "completed"
     ESCAPED = "escaped"
-    COLLISION = "collision"
+    COLLIDED = "collided"
+    MAX_STEPS = "max_steps"
     FAILED = "failed"
 
 

@@ -9,14 +9,19 @@ import re
 import sys
 from typing import Any, NoReturn
 
-from ..params import HerdingParams
+from ..params import DEFAULT_KAPPA, PAPER_EXAMPLE, HerdingParams
 
 __all__ = [
     "HerdkitParser",
     "real",
     "positive_real",
     "positive_int",
+    "nonnegative_real",
+    "integer",
     "add_law_arguments",
+    "add_kappa_argument",
+    "given",
+    "kappa_from_args",
     "params_from_args",
     "emit_json",
     "merge_negative_pairs",
@@ -25,7 +30,14 @@ __all__ = [
 
 
 class HerdkitParser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are one sentence on stderr and exit status 2."""
+    """An ArgumentParser whose errors are one sentence on stderr and exit status 2.
+
+    Options must be typed in full (no abbreviations): ``--rad`` is not ``--radius``.
+    """
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
         msg = message[0].upper() + message[1:] if message else message
@@ -50,6 +62,21 @@ def positive_real(text: str) -> float:
     if value <= 0:
         raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
     return value
+
+
+def nonnegative_real(text: str) -> float:
+    value = real(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected zero or a positive number, got {text!r}")
+    return value
+
+
+def integer(text: str) -> int:
+    """An integer (any sign; the command checks its range)."""
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
 
 
 def positive_int(text: str) -> int:
@@ -95,27 +122,39 @@ def merge_negative_pairs(argv: list[str], options: tuple[str, ...] = ("--evader"
     return out
 
 
-def add_law_arguments(parser: argparse.ArgumentParser, *, defaults: dict[str, float] | None = None) -> None:
-    """--k --omega --R [--k1]; required unless ``defaults`` gives them."""
-    d = defaults or {}
-    g = parser.add_argument_group("pursuit law")
-    for name, help_ in (
-        ("k", "repulsion strength k > 0 (evader speed k/d^2)"),
-        ("omega", "pursuer angular velocity omega > 0"),
-        ("R", "initial pursuer radius R > 0"),
-    ):
-        if name in d:
-            g.add_argument(f"--{name}", type=positive_real, default=d[name], help=f"{help_} (default {d[name]:g})")
-        else:
-            g.add_argument(f"--{name}", type=positive_real, required=True, help=help_)
-    k1 = d.get("k1", 0.0)
-    g.add_argument(
-        "--k1", type=real, default=k1, help=f"spiral feedback gain k1 >= 0; 0 is the circle law (default {k1:g})"
-    )
+def add_law_arguments(parser: argparse.ArgumentParser, *, omega: bool = True) -> None:
+    """--k --omega --R --k1, each defaulting to the paper's worked example (:data:`herdkit.params.PAPER_EXAMPLE`).
+
+    ``omega=False`` leaves out --omega (a command that designs it).
+    """
+    d = PAPER_EXAMPLE
+    g = parser.add_argument_group("herding law (defaults: the paper's worked example)")
+    g.add_argument("--k", type=positive_real, default=d["k"], help=f"repulsion strength k > 0: evader speed k/d^2 (default {d['k']:g})")
+    if omega:
+        g.add_argument("--omega", type=positive_real, default=d["omega"], help=f"pursuer angular velocity omega > 0 (default {d['omega']:g})")
+    g.add_argument("--R", type=positive_real, default=d["R"], help=f"initial pursuer radius R > 0 (default {d['R']:g})")
+    g.add_argument("--k1", type=nonnegative_real, default=d["k1"],
+                   help=f"spiral feedback gain k1 >= 0; 0 is the circle law (default {d['k1']:g}, the spiral law)")
+
+
+def add_kappa_argument(parser: argparse.ArgumentParser, help: str) -> None:
+    """--kappa, default :data:`herdkit.params.DEFAULT_KAPPA` where the command needs one (resolved by :func:`kappa_from_args`)."""
+    parser.add_argument("--kappa", type=positive_real, default=None, help=f"{help} (default {DEFAULT_KAPPA:g})")
+
+
+def kappa_from_args(args: argparse.Namespace) -> float:
+    """The --kappa given, or the default κ."""
+    return DEFAULT_KAPPA if args.kappa is None else args.kappa
 
 
 def params_from_args(args: argparse.Namespace) -> HerdingParams:
-    return HerdingParams(k=args.k, omega=args.omega, R=args.R, k1=args.k1)
+    omega = getattr(args, "omega", PAPER_EXAMPLE["omega"])
+    return HerdingParams(k=args.k, omega=omega, R=args.R, k1=args.k1)
+
+
+def given(args: argparse.Namespace, option: str) -> bool:
+    """True if ``option`` (e.g. ``"--R"``) was typed on the command line (not left at its default)."""
+    return option in getattr(args, "given_options", set())
 
 
 def emit_json(obj: Any) -> None:

@@ -8,17 +8,9 @@ import sys
 from pathlib import Path
 
 from .._io import check_writable, current_command
-from ._common import add_law_arguments, emit_json, params_from_args, positive_real, real
+from ._common import add_law_arguments, emit_json, integer, params_from_args, positive_real, real
 
-PAPER_DEFAULTS = {"k": 1.0, "omega": 2.0, "R": 2.0, "k1": 1.0}
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
-
-
-def _int(text: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
 
 
 def register(sub) -> None:
@@ -28,25 +20,27 @@ def register(sub) -> None:
         description=(
             "Label every cell centre of an N x N grid of initial positions (u, v) = (x, y) at t = 0 by the "
             "equilibrium its trajectory settles at, or escaped / collided / undecided, with the compiled engine. "
-            "Defaults: the paper's k=1, omega=2, R=2, and k1=1 (k1=0 for --case circle)."
+            "The law's defaults are the paper's worked example (the spiral law); --case circle needs the circle "
+            "law, --k1 0."
         ),
     )
-    add_law_arguments(p, defaults=PAPER_DEFAULTS)
-    # --k1 defaults to 1 (spiral law) for follower/farthest and 0 for circle
-    p.set_defaults(k1=None)
+    add_law_arguments(p)
     p.add_argument("--case", choices=("follower", "farthest", "circle"), default="follower",
                    help="follower: S^i of an evader given the leader's start (needs --kappa); farthest: S of evader 0 "
                         "with kappa = each point's radius; circle: one evader, circle law (default follower)")
-    p.add_argument("--kappa", type=real, default=None, help="follower case: the leader's initial radius kappa > 0")
+    p.add_argument("--kappa", type=positive_real, default=None,
+                   help="follower case: the leader's initial radius kappa > 0 (default 1)")
     p.add_argument("--psi0", type=real, default=None, help="follower case: the leader's initial angle (default 0)")
-    p.add_argument("--grid", type=_int, default=201, metavar="N", help="N x N cells (default 201)")
+    p.add_argument("--grid", type=integer, default=201, metavar="N", help="N x N cells (default 201)")
     p.add_argument("--extent", type=real, nargs=4, default=None, metavar=("XMIN", "XMAX", "YMIN", "YMAX"),
                    help="region of initial positions (default -R R -R R)")
     p.add_argument("--t-final", type=positive_real, default=100.0, help="longest integration (default 100)")
     p.add_argument("--rtol", type=positive_real, default=1e-8, help="relative tolerance (default 1e-8)")
     p.add_argument("--atol", type=positive_real, default=1e-10, help="absolute tolerance (default 1e-10)")
     p.add_argument("--settle-tol", type=positive_real, default=None, help="settle distance (default 1e-3 R)")
-    p.add_argument("--workers", type=_int, default=None, metavar="N", help="threads (default: all cores)")
+    p.add_argument("--collision-distance", type=positive_real, default=None,
+                   help="closer than this to the pursuer counts as collided (default 1e-3 R)")
+    p.add_argument("--workers", type=integer, default=None, metavar="N", help="threads (default: all cores)")
     p.add_argument("--out", type=Path, metavar="F.npz", help="save grid coordinates, labels, times (.npz + .json)")
     p.add_argument("--plot", type=Path, metavar="F.png", help="draw the map")
     p.add_argument("--json", action="store_true", help="print one JSON object (fraction, area, counts, seconds)")
@@ -58,60 +52,46 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..roa.basin import basin, check_extent, check_grid
+    from ..roa.basin import basin, check_basin_arguments
 
-    if args.k1 is None:
-        args.k1 = 0.0 if args.case == "circle" else 1.0
     params = params_from_args(args)
-    n = check_grid(args.grid)
-    if args.workers is not None:
-        if args.workers < 1:
-            raise ValueError(f"`--workers` must be at least 1, got {args.workers}.")
-        from ..engine.batch import available_workers
-
-        if args.workers > available_workers():
-            raise ValueError(f"`--workers` = {args.workers} exceeds the {available_workers()} cores available here.")
-    extent = check_extent(args.extent) if args.extent is not None else None
-    if args.case == "follower" and args.kappa is None:
-        raise ValueError("`--case follower` needs the leader's start: give --kappa (and optionally --psi0).")
+    if args.case == "circle" and not params.is_circle_law:
+        raise ValueError(f"`--case circle` is the circle law: add --k1 0 (the default k1 = {args.k1:g} is the spiral law).")
     if args.case != "follower" and (args.kappa is not None or args.psi0 is not None):
         raise ValueError(f"`--kappa`/`--psi0` only apply to --case follower, not {args.case}.")
+    kappa = (1.0 if args.kappa is None else args.kappa) if args.case == "follower" else None
+    psi0 = 0.0 if args.psi0 is None else args.psi0
+    # every check before any work (and before a progress bar)
+    check_basin_arguments(params, args.case, kappa=kappa, psi0=psi0, grid=args.grid, extent=args.extent,
+                          t_final=args.t_final, rtol=args.rtol, atol=args.atol, settle_tol=args.settle_tol,
+                          collision_distance=args.collision_distance, workers=args.workers)
     if args.out is not None:
         check_writable(args.out, argument="--out", suffixes=(".npz",))
     if args.plot is not None:
         check_writable(args.plot, argument="--plot", suffixes=PLOT_SUFFIXES)
+    n = args.grid
+    args.kappa, args.psi0 = kappa, psi0
 
     from .sweep import run_basin_from_args, wants_scale_out
 
     if wants_scale_out(args):  # tiles on an executor and/or a resumable store (herdkit.sweep)
-        res = run_basin_from_args(args, params, grid=n, extent=extent)
+        res = run_basin_from_args(args, params, grid=n, extent=args.extent)
         return _finish(res, args, n)
-    bar = None
-    progress = None
-    if not args.no_progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=n * n, file=sys.stderr, unit="traj", unit_scale=True, desc="herdkit basin", leave=False,
-                   mininterval=0.5)
-        progress = bar.update
-    try:
-        res = basin(
-            params,
-            args.case,
-            kappa=args.kappa,
-            psi0=0.0 if args.psi0 is None else args.psi0,
-            grid=n,
-            extent=extent,
-            t_final=args.t_final,
-            rtol=args.rtol,
-            atol=args.atol,
-            settle_tol=args.settle_tol,
-            workers=args.workers,
-            progress=progress,
-        )
-    finally:
-        if bar is not None:
-            bar.close()
+    res = basin(
+        params,
+        args.case,
+        kappa=kappa,
+        psi0=psi0,
+        grid=n,
+        extent=args.extent,
+        t_final=args.t_final,
+        rtol=args.rtol,
+        atol=args.atol,
+        settle_tol=args.settle_tol,
+        collision_distance=args.collision_distance,
+        workers=args.workers,
+        progress=not args.no_progress,
+    )
     return _finish(res, args, n)
 
 

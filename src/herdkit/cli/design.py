@@ -9,7 +9,7 @@ import numpy as np
 
 from ..design import design_circle_rate, design_omega, simulated_pursuer_speed
 from ..params import kappa_of
-from ._common import emit_json, point, positive_real, real
+from ._common import add_kappa_argument, add_law_arguments, emit_json, given, kappa_from_args, params_from_args, point, positive_real
 
 
 def register(sub) -> None:
@@ -18,18 +18,18 @@ def register(sub) -> None:
         help="choose omega to herd the evaders onto a circle of a given radius",
         description=(
             "Inverse design from r^3 - R*^2 r + k/omega = 0: the omega that puts the stable equilibrium "
-            "of the farthest evader at --radius, with R* = R e^(k1 (radius - kappa)). For the circle law, "
-            "--rate also chooses R for a convergence rate. --evader simulates the designed law to report "
-            "the pursuer's largest speed along the run."
+            "of the farthest evader at --radius, with R* = R e^(k1 (radius - kappa)). For the circle law "
+            "(--k1 0), --rate also chooses R for a convergence rate. --evader simulates the designed law to report "
+            "the pursuer's largest speed along the run. The law's defaults are the paper's worked example; "
+            "omega is what it designs."
         ),
     )
-    g = p.add_argument_group("pursuit law")
-    g.add_argument("--k", type=positive_real, required=True, help="repulsion strength k > 0")
-    g.add_argument("--R", type=positive_real, default=None, help="initial pursuer radius R > 0 (required unless --rate)")
-    g.add_argument("--k1", type=real, default=0.0, help="spiral feedback gain k1 >= 0; 0 is the circle law (default 0)")
-    g.add_argument("--kappa", type=positive_real, default=None, help="kappa = r0(0); required when k1 > 0 (default with --evader: the flock's)")
+    add_law_arguments(p, omega=False)
+    p.add_argument("--omega", default=None, help=argparse.SUPPRESS)  # refused in run(): omega is the result
+    add_kappa_argument(p, "spiral law: kappa = r0(0), the farthest evader's initial radius; with --evader, the flock's")
     p.add_argument("--radius", type=positive_real, required=True, help="requested equilibrium radius epsilon > 0")
-    p.add_argument("--rate", type=positive_real, default=None, help="circle law: requested convergence rate; R is then chosen")
+    p.add_argument("--rate", type=positive_real, default=None,
+                   help="circle law (--k1 0) only: requested convergence rate; R is then chosen")
     p.add_argument("--evader", type=point, action="append", metavar="X,Y", help="simulate this evader (repeat for more)")
     p.add_argument("--t-final", type=positive_real, default=100.0, help="final time of the simulation (default 100)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -37,39 +37,24 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    try:
-        return _run(args)
-    except ValueError as exc:
-        # The library names its arguments (`radius`); on the command line they are options.
-        text = str(exc)
-        for name in ("radius", "rate", "kappa", "k1", "k", "R"):
-            text = text.replace(f"`{name}`", f"`--{name}`")
-        raise ValueError(text) from None
-
-
-def _run(args: argparse.Namespace) -> int:
-    if args.k1 < 0.0:
-        raise ValueError(f"`--k1` must be zero (circle law) or positive (spiral law), got {args.k1:g}.")
-    if args.k1 > 0.0 and args.kappa is None:
-        if not args.evader:
-            raise ValueError(
-                "`--kappa` is required for the spiral law (k1 > 0): give the initial radius of the "
-                "farthest evader, e.g. --kappa 1 (or give the flock with --evader)."
-            )
-        args.kappa = kappa_of(np.array(args.evader, dtype=float))
+    if args.omega is not None:
+        raise ValueError("`--omega` is what herdkit design computes; drop it.")
+    del args.omega
+    params = params_from_args(args)
+    if args.evader and args.kappa is not None:
+        raise ValueError("`--kappa` is the flock's own with --evader; give one of them.")
+    kappa = kappa_of(np.array(args.evader, dtype=float)) if args.evader else kappa_from_args(args)
     out: dict = {}
     if args.rate is not None:
-        if args.k1 > 0.0:
-            raise ValueError("`--rate` applies to the circle law only (k1 = 0); drop --rate or set --k1 0.")
-        if args.R is not None:
+        if not params.is_circle_law:
+            raise ValueError(f"`--rate` applies to the circle law only: add --k1 0 (the default k1 = {args.k1:g} is the spiral law).")
+        if given(args, "--R"):
             raise ValueError("`--rate` chooses R itself; drop --R or drop --rate.")
-        rd = design_circle_rate(k=args.k, radius=args.radius, rate=args.rate)
+        rd = design_circle_rate(params, args.radius, args.rate)
         design = rd.design
         out = rd.to_dict()
     else:
-        if args.R is None:
-            raise ValueError("`--R` is required unless --rate is given (then R is designed).")
-        design = design_omega(k=args.k, R=args.R, radius=args.radius, k1=args.k1, kappa=args.kappa)
+        design = design_omega(params, args.radius, kappa=kappa)
         out = design.to_dict()
     speed = None
     if args.evader:

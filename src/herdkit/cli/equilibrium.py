@@ -5,8 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..params import DEFAULT_KAPPA
 from ..stability import theory_report
-from ._common import add_law_arguments, emit_json, params_from_args, positive_real
+from ._common import add_kappa_argument, add_law_arguments, emit_json, params_from_args
 
 
 def register(sub) -> None:
@@ -17,33 +18,28 @@ def register(sub) -> None:
             "Find every equilibrium (r*, psi*) of the farthest evader in the rotating frame "
             "(roots of r^3 - R^2 e^(2 k1 (r - kappa)) r + k/omega = 0), the pursuer's limit radius, "
             "the eigenvalues of J1 (farthest evader) and J2 (followers), and evaluate the paper's "
-            "sufficient conditions. Parameters outside the conditions are analysed, not refused."
+            "sufficient conditions. Parameters outside the conditions are analysed, not refused. "
+            "The law's defaults are the paper's worked example."
         ),
     )
     add_law_arguments(p)
-    p.add_argument(
-        "--kappa",
-        type=positive_real,
-        default=None,
-        help="kappa = r0(0), initial radius of the farthest evader; required when k1 > 0, ignored when k1 = 0",
-    )
+    add_kappa_argument(p, "spiral law: kappa = r0(0), the initial radius of the farthest evader; the circle law has none")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(run=run)
 
 
-def kappa_from_args(args: argparse.Namespace) -> float | None:
-    """--kappa, required for the spiral law."""
-    if args.k1 > 0.0 and args.kappa is None:
-        raise ValueError(
-            "`--kappa` is required for the spiral law (k1 > 0): give the initial radius of the "
-            "farthest evader, e.g. --kappa 1."
-        )
-    return args.kappa
+def _kappa(args: argparse.Namespace) -> float | None:
+    """--kappa for the spiral law (default 1); refused for the circle law, where it plays no role."""
+    if args.k1 == 0.0:
+        if args.kappa is not None:
+            raise ValueError("`--kappa` only applies to the spiral law (k1 > 0); the circle law has no kappa.")
+        return None
+    return DEFAULT_KAPPA if args.kappa is None else args.kappa
 
 
 def run(args: argparse.Namespace) -> int:
     params = params_from_args(args)
-    kappa = kappa_from_args(args)
+    kappa = _kappa(args)
     report = theory_report(params, kappa)
     if args.json:
         emit_json(report.to_dict())

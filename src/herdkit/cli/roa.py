@@ -10,10 +10,9 @@ from pathlib import Path
 import numpy as np
 
 from .._io import check_writable
-from ._common import add_law_arguments, emit_json, params_from_args, positive_int, positive_real, real
+from ..params import DEFAULT_KAPPA
+from ._common import add_law_arguments, emit_json, params_from_args, positive_int, positive_real
 
-# The paper's Fig 12 example (circle law).
-FIG12_DEFAULTS = {"k": 1.0, "omega": 1.0, "R": 2.0, "k1": 0.0}
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
 
 
@@ -25,12 +24,14 @@ def register(sub) -> None:
             "Estimate the region of attraction of the stable equilibrium: 'lyapunov' optimises a verified "
             "quadratic Lyapunov ellipse (the paper's Problem 4); 'manifold' traces the exact boundary (the "
             "saddle's stable manifold); 'grid' labels a brute-force grid with the compiled engine. "
-            "Defaults: the paper's Fig 12 example (circle law, k=1, omega=1, R=2)."
+            "The law's defaults are the paper's worked example (the spiral law, kappa = 1); the paper's Fig 12 "
+            "example is the circle law: --k1 0 --omega 1."
         ),
     )
-    add_law_arguments(p, defaults=FIG12_DEFAULTS)
+    add_law_arguments(p)
     p.add_argument("--method", choices=("lyapunov", "manifold", "grid"), default="lyapunov", help="estimator (default lyapunov)")
-    p.add_argument("--kappa", type=real, default=None, help="spiral law: the farthest evader's initial radius kappa")
+    p.add_argument("--kappa", type=positive_real, default=None,
+                   help=f"spiral law: the farthest evader's initial radius kappa (default {DEFAULT_KAPPA:g})")
     p.add_argument("--sweep", type=positive_int, default=None, metavar="N",
                    help="spiral law, lyapunov: sweep N values of kappa in (0, c], c = ln(2 k1^2 R^2)/(2 k1) (Fig 4)")
     p.add_argument("--grid", type=positive_int, default=200, metavar="N",
@@ -65,8 +66,6 @@ def run(args: argparse.Namespace) -> int:
 
     params = params_from_args(args)
     spiral = not params.is_circle_law
-    if spiral and args.kappa is None and args.sweep is None and args.method != "grid":
-        raise ValueError("the spiral law (k1 > 0) needs `--kappa` (the farthest evader's initial radius), or `--sweep N`.")
     if args.method == "grid" and args.kappa is not None:
         raise ValueError("`--method grid` takes kappa = each grid point's own radius (the brute-force S); drop `--kappa`.")
     if not spiral and (args.kappa is not None or args.sweep is not None):
@@ -77,12 +76,12 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("`--sweep` chooses its own kappa values in (0, c]; drop `--kappa`.")
     if args.sweep is not None and args.method != "lyapunov":
         raise ValueError("`--sweep` only applies to --method lyapunov.")
+    if spiral and args.kappa is None and args.sweep is None and args.method != "grid":
+        args.kappa = DEFAULT_KAPPA
     if args.compare and spiral and args.sweep is None:
         raise ValueError("`--compare` for the spiral law needs `--sweep N` (the union of ellipses against the brute-force S).")
     if args.kappa is not None and spiral:
         c = lyap.kappa_upper_bound(params) if 2 * params.k1**2 * params.R**2 > 1 else math.inf
-        if not args.kappa > 0:
-            raise ValueError(f"`--kappa` must be positive, got {args.kappa:g}.")
         if args.kappa > c:
             sys.stderr.write(
                 f"herdkit roa: note: kappa = {args.kappa:g} exceeds c = {c:.6g}, outside the paper's conditions; analysing anyway.\n"
@@ -93,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     out: dict = {"method": args.method, "params": params.to_dict(), "kappa": args.kappa}
     plot_kw: dict = {"params": params}
     if args.method == "lyapunov" and args.sweep is not None:
-        sweep = lyap.kappa_sweep(params, args.sweep)
+        sweep = lyap.kappa_sweep(params, n=args.sweep)
         out.update(sweep.to_dict())
         out["verified"] = all(e.verified for e in sweep.ellipses)
         plot_kw["sweep"] = sweep

@@ -11,11 +11,10 @@ from pathlib import Path
 import numpy as np
 
 from .._io import check_writable
-from ..simulate import simulate
+from ..simulate import DEFAULT_MAX_STEPS, DEFAULT_SAMPLES, check_simulation_size, simulate
 from ._common import add_law_arguments, emit_json, params_from_args, point, positive_int, positive_real
 
 # The paper's Figs 8-9: two evaders under the spiral law.
-PAPER_DEFAULTS = {"k": 1.0, "omega": 2.0, "R": 2.0, "k1": 1.0}
 PAPER_FLOCK = [(0.7071, 0.7071), (-0.3535, 0.3535)]
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
 
@@ -26,10 +25,12 @@ def register(sub) -> None:
         help="simulate a flock under the spiral or circle law",
         description=(
             "Simulate evaders herded by one pursuer with SciPy's solve_ivp (the reference path). "
-            "Without evader options, runs the paper's two-evader example (Figs 8-9)."
+            "Without evader options, runs the paper's two-evader example (Figs 8-9). "
+            "Exit status: 0 when the run reached t_final or ended in a collision or escape (the status says which), "
+            "1 when the integrator failed or the step budget --max-steps ran out, 2 for bad input."
         ),
     )
-    add_law_arguments(p, defaults=PAPER_DEFAULTS)
+    add_law_arguments(p)
     src = p.add_argument_group("initial flock (one of)").add_mutually_exclusive_group()
     src.add_argument("--evader", type=point, action="append", metavar="X,Y", help="an evader at (X, Y); repeat for more")
     src.add_argument("--random", type=positive_int, metavar="N", help="N evaders uniform in the disc of radius --radius")
@@ -37,19 +38,23 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=None, help="seed for --random (default 0)")
     p.add_argument("--radius", type=positive_real, default=None, help="disc radius for --random (default R/2)")
     p.add_argument("--t-final", type=positive_real, default=60.0, help="final time (default 60)")
-    p.add_argument("--samples", type=positive_int, default=1001, help="output samples on [0, t_final] (default 1001)")
+    p.add_argument("--samples", type=positive_int, default=DEFAULT_SAMPLES,
+                   help=f"output samples on [0, t_final] (default {DEFAULT_SAMPLES})")
     p.add_argument("--frame", choices=("xy", "uv"), default="uv", help="integration and plot frame (default uv)")
     p.add_argument("--rtol", type=positive_real, default=1e-10, help="relative tolerance (default 1e-10)")
     p.add_argument("--atol", type=positive_real, default=1e-12, help="absolute tolerance (default 1e-12)")
     p.add_argument("--method", default="DOP853", help="solve_ivp method (default DOP853)")
     p.add_argument("--escape-radius", type=positive_real, default=None, help="spiral law: escape bound (default 10 max(R, r_i(0)))")
     p.add_argument("--stop-on-escape", action="store_true", help="stop at the first escape")
+    p.add_argument("--max-steps", type=positive_int, default=DEFAULT_MAX_STEPS,
+                   help=f"step budget; a run that spends it stops with status max_steps (default {DEFAULT_MAX_STEPS})")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.add_argument("--out", type=Path, metavar="F.npz", help="save the trajectory (.npz + .json sidecar)")
     p.add_argument("--plot", type=Path, metavar="F.png", help="plot evaders, pursuer and target in --frame")
     p.add_argument("--animate", type=Path, metavar="F.gif|F.mp4",
                    help="animate the run in --frame (GIF via Pillow; MP4 needs pip install \"herdkit[video]\")")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    p.set_defaults(run=run)
+    p.set_defaults(run=run, option_aliases={"evaders": "--evader", "t_eval": "--samples"})
 
 
 def read_evaders_csv(path: Path) -> np.ndarray:
@@ -106,7 +111,12 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("`--seed` only applies with `--random N`; drop it or add --random.")
     if args.samples < 2:
         raise ValueError(f"`--samples` must be at least 2 (the start and t_final), got {args.samples}.")
+    if args.seed is not None and args.seed < 0:
+        raise ValueError(f"`--seed` must be zero or positive, got {args.seed}.")
+    if args.random is not None:  # before drawing the flock: its size alone may not fit
+        check_simulation_size(args.random, args.samples)
     flock = flock_from_args(args)
+    check_simulation_size(len(flock), args.samples)
     if args.out is not None:
         check_writable(args.out, argument="--out", suffixes=(".npz",))
     if args.plot is not None:
@@ -132,6 +142,8 @@ def run(args: argparse.Namespace) -> int:
         method=args.method,
         escape_radius=args.escape_radius,
         stop_on_escape=args.stop_on_escape,
+        max_steps=args.max_steps,
+        progress=not args.no_progress,
     )
     if args.out is not None:
         traj.save(args.out, command=args.command_line)
@@ -145,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
         emit_json(traj.summary())
     else:
         _print_human(traj, args)
-    return 0
+    return 1 if traj.status.value in ("failed", "max_steps") else 0
 
 
 def _print_human(traj, args) -> None:

@@ -11,9 +11,9 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._progress import Progress, reporter
 from ..dynamics import pursuer_radius, radial_velocity, rhs_uv
-from ..params import HerdingParams
-from ..simulate import default_collision_distance
+from ..params import HerdingParams, default_collision_distance, default_escape_radius, default_settle_tol
 from . import _kernels as K
 
 __all__ = [
@@ -30,6 +30,9 @@ __all__ = [
     "workers_context",
     "available_workers",
     "DEFAULT_CHUNK",
+    "TABLE_DT",
+    "MAX_TABLE_T",
+    "check_table_horizon",
     "N_LEVELS",
     "N_ANGLES",
 ]
@@ -43,6 +46,22 @@ N_ANGLES = 48
 """Points per level at which V̇ < 0 is checked."""
 DEFAULT_CHUNK = 1 << 15
 """Trajectories per compiled call; the progress callback runs between chunks."""
+TABLE_DT = 2.0**-10
+"""Spacing of the leader table, at which its Hermite interpolation error bound is measured (< 1e-11)."""
+MAX_TABLE_SAMPLES = 2**20
+"""Samples of one leader table (each sample about 120 bytes)."""
+MAX_TABLE_T = TABLE_DT * MAX_TABLE_SAMPLES
+"""Longest horizon a leader table covers at its spacing: 1024 time units."""
+
+
+def check_table_horizon(t_final: float) -> None:
+    """Refuse a follower horizon the leader table cannot cover at the spacing its error bound holds for."""
+    if t_final > MAX_TABLE_T:
+        raise ValueError(
+            f"`t_final` = {t_final:g} is longer than a leader table covers: followers read the leader from a table "
+            f"of at most {MAX_TABLE_SAMPLES} samples spaced {TABLE_DT:g} apart (its interpolation error bound), so "
+            f"t_final must be at most {MAX_TABLE_T:g}."
+        )
 
 
 def available_workers() -> int:
@@ -264,15 +283,17 @@ def leader_table(
     """
     u0, v0 = (float(x) for x in np.asarray(leader, dtype=float).reshape(2))
     kappa = math.hypot(u0, v0) if kappa is None else float(kappa)
+    t_final = float(t_final)
     if dt is None:
-        dt = max(2.0**-10, t_final / 2**20)
+        check_table_horizon(t_final)
+        dt = TABLE_DT
     n = int(math.ceil(t_final / dt)) + 1
     dt = t_final / (n - 1)
     grid = np.arange(n) * dt
     grid[-1] = t_final
-    settle_tol = 1e-3 * params.R if settle_tol is None else float(settle_tol)
+    settle_tol = default_settle_tol(params) if settle_tol is None else float(settle_tol)
     delta = default_collision_distance(params) if collision_distance is None else float(collision_distance)
-    esc = 10.0 * max(params.R, kappa) if escape_radius is None else float(escape_radius)
+    esc = default_escape_radius(params, kappa) if escape_radius is None else float(escape_radius)
     if params.is_circle_law:
         esc = min(esc, params.R)
     m = own_model(params)
@@ -388,7 +409,7 @@ def run_label(
     max_steps: int = 1_000_000,
     workers: int | None = None,
     chunk: int = DEFAULT_CHUNK,
-    progress: Callable[[int], None] | None = None,
+    progress: Progress = None,
 ) -> dict[str, np.ndarray]:
     """Run :func:`_kernels.solve_label` over all initial conditions, chunk by chunk, in parallel."""
     n = u0.shape[0]
@@ -408,7 +429,7 @@ def run_label(
     v0 = np.ascontiguousarray(v0, dtype=float)
     kappa = np.ascontiguousarray(np.broadcast_to(kappa, (n,)), dtype=float)
     esc = np.ascontiguousarray(np.broadcast_to(escape_radius, (n,)), dtype=float)
-    with workers_context(workers):
+    with workers_context(workers), reporter(progress, total=n, unit="traj", desc="herdkit engine") as bar:
         for a in range(0, n, chunk):
             b = min(n, a + chunk)
             K.batch_label(u0[a:b], v0[a:b], kappa[a:b], float(t_final), float(t_valid), float(rtol), float(atol),
@@ -416,8 +437,7 @@ def run_label(
                           int(escape_rule), rpm, float(collision_distance), N_LEVELS, N_ANGLES,
                           out["u"][a:b], out["v"][a:b], out["t"][a:b], out["status"][a:b], out["label"][a:b],
                           out["n_steps"][a:b], out["n_rhs"][a:b], out["n_rejected"][a:b])
-            if progress is not None:
-                progress(b - a)
+            bar.update(b - a)
     return out
 
 
@@ -437,7 +457,7 @@ def run_outputs(
     max_steps: int = 10_000_000,
     workers: int | None = None,
     chunk: int = DEFAULT_CHUNK,
-    progress: Callable[[int], None] | None = None,
+    progress: Progress = None,
     sink: Callable[[int, int, np.ndarray], None] | None = None,
 ) -> dict[str, np.ndarray]:
     """Integrate evaders with outputs at ``t_out``.
@@ -456,7 +476,7 @@ def run_outputs(
     }
     t_out = np.ascontiguousarray(t_out, dtype=float)
     block = None
-    with workers_context(workers):
+    with workers_context(workers), reporter(progress, total=n, unit="evader", desc="herdkit flock") as bar:
         for a in range(0, n, chunk):
             b = min(n, a + chunk)
             if out is not None:
@@ -471,6 +491,5 @@ def run_outputs(
                             info["t_event"][a:b], info["t_escape"][a:b], info["n_steps"][a:b], info["n_rhs"][a:b])
             if sink is not None:
                 sink(a, b, target)
-            if progress is not None:
-                progress(b - a)
+            bar.update(b - a)
     return info

@@ -7,15 +7,24 @@ import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import frames
-from ..simulate import default_collision_distance
-from ..params import HerdingParams, as_flock, kappa_of, leader_of
-from .batch import circle_model, leader_table, run_outputs, table_model
+from .._progress import Progress, check_progress
+from .._validate import integer, positive, tolerances
+from ..params import (
+    HerdingParams,
+    as_flock,
+    check_atol,
+    check_collision_distance,
+    check_spiral_length,
+    default_escape_radius,
+    kappa_of,
+    leader_of,
+)
+from .batch import _check_workers, circle_model, leader_table, own_model, run_outputs, table_model
 
 __all__ = ["FlockResult", "simulate_flock", "DEFAULT_MAX_MEMORY"]
 
@@ -73,11 +82,16 @@ class FlockResult:
         raise ValueError(f"`frame` must be 'uv' or 'xy', got {frame!r}.")
 
 
+DEFAULT_SAMPLES = 1001
+"""Output samples on [0, t_final] when ``t_eval`` is not given (as :func:`herdkit.simulate`)."""
+
+
 def simulate_flock(
     params: HerdingParams,
     evaders: ArrayLike,
-    t_eval: ArrayLike,
+    t_final: float,
     *,
+    t_eval: ArrayLike | None = None,
     rtol: float = 1e-8,
     atol: float = 1e-10,
     store: int | ArrayLike | None = None,
@@ -86,14 +100,21 @@ def simulate_flock(
     escape_radius: float | None = None,
     max_memory: int = DEFAULT_MAX_MEMORY,
     workers: int | None = None,
-    progress: Callable[[int], None] | None = None,
+    progress: Progress = None,
 ) -> FlockResult:
     """Simulate a (large) flock with the engine and return positions at ``t_eval``.
 
     The leader (initially farthest evader) is integrated once with tight tolerances
-    into a table; every evader, the leader included, is then integrated against it
-    (under the circle law all are independent). Steps land exactly on the output
+    into a table; every follower is then integrated against it, and the leader itself
+    in its own closed loop (the pursuer radius from its own radius; under the circle
+    law all are independent). Steps land exactly on the output
     times.
+
+    The arguments follow :func:`herdkit.simulate`: ``t_final`` (> 0, at most the
+    leader table's horizon for the spiral law) and optional output times ``t_eval``
+    in [0, t_final] (default 1001 uniform samples; t_final itself is always the
+    last output). ``progress``: True for a bar on stderr, or a callable of the
+    number of evaders finished.
 
     Memory: the full output is T·n·2 doubles. Either keep it in memory (default,
     refused above ``max_memory`` bytes), keep only ``store`` evaders (an int: that
@@ -101,20 +122,39 @@ def simulate_flock(
     ``out`` (a ``.npy`` file written chunk by chunk through a memory map, renamed
     into place when complete). The final state of every evader is always returned.
     """
+    if not isinstance(params, HerdingParams):
+        raise TypeError(f"`params` must be a HerdingParams, got {type(params).__name__}.")
     flock = as_flock(evaders)
     n = flock.shape[0]
-    t_out = np.asarray(t_eval, dtype=float)
-    if t_out.ndim != 1 or t_out.size == 0 or not np.all(np.isfinite(t_out)) or t_out[0] < 0:
-        raise ValueError("`t_eval` must be a non-empty 1-D array of finite times ≥ 0.")
-    if np.any(np.diff(t_out) <= 0):
-        raise ValueError("`t_eval` must be strictly increasing.")
-    t_final = float(t_out[-1])
+    t_final = positive("t_final", t_final)
+    if t_eval is None:
+        t_out = np.linspace(0.0, t_final, DEFAULT_SAMPLES)
+    else:
+        try:
+            t_out = np.asarray(t_eval, dtype=float)
+        except (TypeError, ValueError):
+            raise TypeError("`t_eval` must be a 1-D array of times.") from None
+        if t_out.ndim != 1 or t_out.size == 0 or not np.all(np.isfinite(t_out)):
+            raise ValueError("`t_eval` must be a non-empty 1-D array of finite times.")
+        if np.any(np.diff(t_out) <= 0):
+            raise ValueError("`t_eval` must be strictly increasing.")
+        if t_out[0] < 0 or t_out[-1] > t_final:
+            raise ValueError(f"`t_eval` must lie within [0, t_final] = [0, {t_final:g}].")
+        if t_out[-1] < t_final:
+            t_out = np.append(t_out, t_final)
+    rtol, atol = tolerances(rtol, atol)
+    delta = check_collision_distance(params, collision_distance)
+    check_atol(atol, collision_distance=delta)
+    _check_workers(workers)
+    check_progress(progress)
+    max_memory = integer("max_memory", max_memory, minimum=1)
     leader = leader_of(flock)
     kappa = kappa_of(flock)
-    delta = default_collision_distance(params) if collision_distance is None else float(collision_distance)
-    esc = 10.0 * max(params.R, kappa) if escape_radius is None else float(escape_radius)
-    if params.is_circle_law and escape_radius is None:
-        esc = params.R
+    check_spiral_length(params, "evaders", kappa)
+    if escape_radius is None:
+        esc = params.R if params.is_circle_law else default_escape_radius(params, kappa)
+    else:
+        esc = positive("escape_radius", escape_radius)
     if out is not None and store is not None:
         raise ValueError("give either `store` (keep some evaders in memory) or `out` (stream all to a file), not both.")
     if store is None:
@@ -140,7 +180,7 @@ def simulate_flock(
         model = circle_model(params)
         t_valid = math.inf
     else:
-        table = leader_table(params, flock[leader], max(t_final, 1e-9), kappa=kappa, collision_distance=delta,
+        table = leader_table(params, flock[leader], t_final, kappa=kappa, collision_distance=delta,
                              escape_radius=escape_radius)
         model = table_model(params, table)
         t_valid = table.t_valid if table.t_valid < t_final else math.inf
@@ -172,6 +212,20 @@ def simulate_flock(
         res = run_outputs(flock[:, 0], flock[:, 1], kappa, t_out, uv if (out is None and store is None) else None,
                           model=model, t_valid=t_valid, rtol=rtol, atol=atol, collision_distance=delta,
                           escape_radius=esc, workers=workers, progress=progress, sink=sink)
+        if not params.is_circle_law:
+            # The leader drives the pursuer: integrate it in its own closed loop (r_p from its own radius).
+            # Against the table it would be open loop, where its equilibrium can be a saddle (k1 R* large)
+            # and rounding errors grow exponentially.
+            def leader_sink(a: int, b: int, block: np.ndarray) -> None:
+                sink(leader, leader + 1, block)
+                if out is None and store is None:
+                    uv[:, leader, :] = block[:, 0, :]
+
+            own = run_outputs(flock[leader:leader + 1, 0].copy(), flock[leader:leader + 1, 1].copy(), kappa, t_out,
+                              None, model=own_model(params), rtol=rtol, atol=atol, collision_distance=delta,
+                              escape_radius=esc, workers=1, sink=leader_sink)
+            for key in res:
+                res[key][leader] = own[key][0]
         if out is not None:
             mm.flush()
             del mm

@@ -28,8 +28,16 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..params import HerdingParams
-from ..simulate import default_collision_distance
+from .._progress import Progress
+from .._validate import integer, positive, tolerances
+from ..params import (
+    HerdingParams,
+    check_atol,
+    check_collision_distance,
+    check_settle_tol,
+    check_spiral_length,
+    default_escape_radius,
+)
 from . import _kernels as K
 from .batch import (
     LeaderTable,
@@ -137,7 +145,7 @@ class LabelResult:
         out = {"undecided": int(np.sum(self.labels == UNDECIDED)), "escaped": int(np.sum(self.labels == ESCAPED)),
                "collided": int(np.sum(self.labels == COLLIDED))}
         for j in range(len(self.targets)):
-            out[f"target_{j}"] = int(np.sum(self.labels == j))
+            out[f"equilibrium_{j}"] = int(np.sum(self.labels == j))
         return out
 
 
@@ -150,6 +158,25 @@ def as_points(points: ArrayLike, name: str = "points") -> Array:
     if not np.all(np.isfinite(p)):
         raise ValueError(f"all of `{name}` must be finite.")
     return np.ascontiguousarray(p)
+
+
+def _options(params: HerdingParams, *, t_final, rtol, atol, settle_tol, collision_distance, max_steps, workers,
+             progress) -> tuple[float, float, float, float, float, int]:
+    """The labelling options validated once, with the same rules as :func:`herdkit.basin` and :func:`herdkit.simulate`."""
+    if not isinstance(params, HerdingParams):
+        raise TypeError(f"`params` must be a HerdingParams, got {type(params).__name__}.")
+    t_final = positive("t_final", t_final)
+    rtol, atol = tolerances(rtol, atol)
+    tol = check_settle_tol(params, settle_tol)
+    delta = check_collision_distance(params, collision_distance)
+    check_atol(atol, settle_tol=tol, collision_distance=delta)
+    max_steps = integer("max_steps", max_steps, minimum=1)
+    from .batch import _check_workers
+    from .._progress import check_progress
+
+    _check_workers(workers)
+    check_progress(progress)
+    return t_final, rtol, atol, tol, delta, max_steps
 
 
 def _guess(t: Any) -> tuple[float, float, bool]:
@@ -215,14 +242,15 @@ def label_circle(
     collision_distance: float | None = None,
     max_steps: int = 1_000_000,
     workers: int | None = None,
-    progress: Callable[[int], None] | None = None,
+    progress: Progress = None,
 ) -> LabelResult:
     """Label evaders under the circle law (each one independent, pursuer at (R, 0) in uv)."""
+    t_final, rtol, atol, tol, delta, max_steps = _options(
+        params, t_final=t_final, rtol=rtol, atol=atol, settle_tol=settle_tol, collision_distance=collision_distance,
+        max_steps=max_steps, workers=workers, progress=progress)
     if not params.is_circle_law:
         raise ValueError("label_circle needs the circle law (k1 = 0).")
     pts = as_points(points)
-    tol = 1e-3 * params.R if settle_tol is None else float(settle_tol)
-    delta = default_collision_distance(params) if collision_distance is None else float(collision_distance)
     tg = _certified(params, targets, lambda u, v: certify_target(params, u, v, rp=params.R, tol=tol))
     t0 = time.perf_counter()
     raw = run_label(pts[:, 0], pts[:, 1], 0.0, model=circle_model(params), t_final=t_final, rtol=rtol, atol=atol,
@@ -246,7 +274,7 @@ def label_followers(
     escape_radius: float | None = None,
     max_steps: int = 1_000_000,
     workers: int | None = None,
-    progress: Callable[[int], None] | None = None,
+    progress: Progress = None,
 ) -> LabelResult:
     """Label followers of the leader in ``table`` (integrated once, shared by all).
 
@@ -255,13 +283,18 @@ def label_followers(
     leader's remaining deviation, which fixes the time from which it counts.
     ``escape_radius`` (documented bound) defaults to 10·max(R, κ, max r_i(0)).
     """
+    t_final, rtol, atol, tol, delta, max_steps = _options(
+        params, t_final=t_final, rtol=rtol, atol=atol, settle_tol=settle_tol, collision_distance=collision_distance,
+        max_steps=max_steps, workers=workers, progress=progress)
     pts = as_points(points)
     if t_final > table.t[-1] * (1 + 1e-12):
         raise ValueError(f"`t_final` = {t_final:g} exceeds the leader table's end {table.t[-1]:g}.")
-    tol = 1e-3 * params.R if settle_tol is None else float(settle_tol)
-    delta = default_collision_distance(params) if collision_distance is None else float(collision_distance)
+    r_pts = float(np.max(np.hypot(pts[:, 0], pts[:, 1])))
+    check_spiral_length(params, "points", r_pts)
     if escape_radius is None:
-        escape_radius = 10.0 * max(params.R, table.kappa, float(np.max(np.hypot(pts[:, 0], pts[:, 1]))))
+        escape_radius = default_escape_radius(params, max(table.kappa, r_pts))
+    else:
+        escape_radius = positive("escape_radius", escape_radius)
     if table.settled:
         tg = _certified(params, targets, lambda u, v: follower_target(params, table, u, v, tol=tol))
     else:
@@ -292,7 +325,7 @@ def label_leaders(
     escape_radius: ArrayLike | None = None,
     max_steps: int = 1_000_000,
     workers: int | None = None,
-    progress: Callable[[int], None] | None = None,
+    progress: Progress = None,
 ) -> LabelResult:
     """Label leaders (evader 0 alone); κ defaults to each point's own radius (the paper's S).
 
@@ -302,15 +335,22 @@ def label_leaders(
     ``escape_radius`` (documented bound, no proof exists for the spiral law) defaults
     to 10·max(R, κ) per point, the rule of :func:`herdkit.escape_bound`.
     """
+    t_final, rtol, atol, tol, delta, max_steps = _options(
+        params, t_final=t_final, rtol=rtol, atol=atol, settle_tol=settle_tol, collision_distance=collision_distance,
+        max_steps=max_steps, workers=workers, progress=progress)
     pts = as_points(points)
     n = pts.shape[0]
     kap = np.hypot(pts[:, 0], pts[:, 1]) if kappa is None else np.broadcast_to(np.asarray(kappa, float), (n,))
-    tol = 1e-3 * params.R if settle_tol is None else float(settle_tol)
-    delta = default_collision_distance(params) if collision_distance is None else float(collision_distance)
+    if not (np.all(np.isfinite(kap)) and np.all(kap >= 0)):
+        raise ValueError("`kappa` must be finite and non-negative for every point.")
+    check_spiral_length(params, "points", float(np.max(np.hypot(pts[:, 0], pts[:, 1]))))
+    check_spiral_length(params, "kappa", float(np.max(kap)))
     if escape_radius is None:
-        esc = 10.0 * np.maximum(params.R, kap)
+        esc = 10.0 * np.maximum(params.R, kap)  # default_escape_radius per point, vectorised
     else:
         esc = np.broadcast_to(np.asarray(escape_radius, float), (n,))
+        if not (np.all(np.isfinite(esc)) and np.all(esc > 0)):
+            raise ValueError("`escape_radius` must be positive and finite for every point.")
     rule = K.ESCAPE_OUTSIDE_FIXED if params.is_circle_law else K.ESCAPE_BOUND_ONLY
     model = circle_model(params) if params.is_circle_law else own_model(params)
     t0 = time.perf_counter()

@@ -218,7 +218,7 @@ def paper_numbers(quality: str = "default") -> list[PaperNumber]:
         ("psi_s2", "1.4434", s2_w2.psi, s2_w1.psi, float(np.mean(trc.final_psi))),
     ):
         entry = _stated(
-            f"fig11.{key}", where, f"{key} at the caption's omega = 2", printed, v2, source="herdkit.equilibria(HerdingParams(k=1, omega=2, R=2)), label r_s2",
+            f"fig11.{key}", where, f"{key} at the caption's omega = 2", printed, v2, source="herdkit.equilibria(HerdingParams(k=1, omega=2, R=2, k1=0.0)), label r_s2",
             figures=["fig10", "fig11"], errata="E2",
             reason_if_differs=(
                 f"at the caption's omega = 2 the stable equilibrium has {key} = {v2:.6f}; the printed {printed} is the "
@@ -228,7 +228,7 @@ def paper_numbers(quality: str = "default") -> list[PaperNumber]:
         entry.simulated = sim
         out.append(entry)
         out.append(_stated(f"fig11.{key}.omega1", where, f"{key} at omega = 1 (the value the text's numbers match)", printed, v1,
-                           simulated=sim, source="herdkit.equilibria(HerdingParams(k=1, omega=1, R=2))",
+                           simulated=sim, source="herdkit.equilibria(HerdingParams(k=1, omega=1, R=2, k1=0.0))",
                            figures=["fig10", "fig11"], reason_if_reproduced="reproduced at omega = 1, not at the caption's omega = 2 (errata E2).",
                            errata="E2"))
 
@@ -263,7 +263,7 @@ def paper_numbers(quality: str = "default") -> list[PaperNumber]:
     out.append(_claim("lemma19.order", "Lemma 19 (label special_lem_threeroots)",
                       "R > r_s1 > R/sqrt 3 > r_s2 > 0 > r_s3 (R = 2, k = 1, omega = 2)", "R > r_s1 > R/sqrt 3 > r_s2 > 0 > r_s3",
                       all(a > b for a, b in zip(order, order[1:])), roots[1],
-                      source="herdkit.equilibria.circle_roots_trigonometric(HerdingParams(1, 2, 2))", figures=["cubic"],
+                      source="herdkit.equilibria.circle_roots_trigonometric(HerdingParams(1, 2, 2, 0.0))", figures=["cubic"],
                       reason="roots " + ", ".join(f"{x:.6f}" for x in roots) + "."))
 
     # ---- Theorem 23: the circle-law Jacobian and its eigenvalues (R = 2, omega = 2, k = 1)
@@ -273,7 +273,7 @@ def paper_numbers(quality: str = "default") -> list[PaperNumber]:
     out.append(_formula(
         "thm23.J21", "Theorem 23 proof (label thm:stability)", "Jacobian entry J(2,1) at (r_s2, psi_s2), R = 2, omega = 2, k = 1",
         "-k R^2 cos^2 psi / (R sin psi)^2", printed_21, float(st.jacobian[1, 0]),
-        source="herdkit.stability(HerdingParams(1, 2, 2), r_s2).jacobian[1, 0]", figures=[], errata="E3",
+        source="herdkit.stability(HerdingParams(1, 2, 2, 0.0), r_s2).jacobian[1, 0]", figures=[], errata="E3",
         reason_if_differs="the correct entry is -k/(r_s R sin psi_s)^2 = -k/(R^4 cos^2 psi sin^2 psi), which the model's "
         "numeric Jacobian confirms (errata E3); the printed eigenvalues are nevertheless right.",
     ))

@@ -71,7 +71,7 @@ def _demote(md: str, levels: int = 1) -> str:
 
 
 def _report_md(ctx: dict) -> str:
-    out = [f"# herdkit reproduces Singh & Chakraborty, *Planar Herding of Multiple Evaders with a Single Herder*", ""]
+    out = ["# herdkit reproduces Singh & Chakraborty, *Planar Herding of Multiple Evaders with a Single Herder*", ""]
     out.append(f"Made by `{ctx['command']}` with herdkit {ctx['version']} (quality `{ctx['quality']}`) in "
                f"{ctx['seconds']:.0f} s. Figures are numbered as issue 6 numbers them; each section gives the "
                "figure's LaTeX label in the paper's source.")

@@ -100,7 +100,7 @@ def _sweep(quality: str):
     from ..roa.lyapunov import kappa_sweep
 
     p = params(SPIRAL, 2.0)
-    return kappa_sweep(p, _SWEEP_KAPPAS[quality], n_angles=180 if quality == "quick" else 720, **_ELLIPSE_OPTIONS[quality])
+    return kappa_sweep(p, n=_SWEEP_KAPPAS[quality], n_angles=180 if quality == "quick" else 720, **_ELLIPSE_OPTIONS[quality])
 
 
 def _closed(points):

@@ -27,13 +27,22 @@ import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
 from .._io import load_npz_with_sidecar, save_npz_with_sidecar
+from .._progress import Progress, check_progress, reporter
+from .._validate import MAX_MEMORY, integer, positive, tolerances
 from .._validate import real as _finite
-from ..params import HerdingParams
+from ..params import (
+    DEFAULT_KAPPA,
+    HerdingParams,
+    check_atol,
+    check_collision_distance,
+    check_settle_tol,
+    check_spiral_length,
+)
 
 # Label values of herdkit.engine.labels (the engine, and Numba, load on first use).
 UNDECIDED, ESCAPED, COLLIDED = -1, -2, -3
@@ -43,7 +52,7 @@ __all__ = ["basin", "BasinResult", "plot_basin", "CASES", "grid_memory_bytes", "
 CASES = ("follower", "farthest", "circle")
 BYTES_PER_CELL = 80
 """Memory per grid cell while computing (initial point, labels, times, status, work counters, final state)."""
-MAX_GRID_BYTES = 8 * 1024**3
+MAX_GRID_BYTES = MAX_MEMORY
 """Largest grid accepted (``grid_memory_bytes``): 8 GiB, about N = 10 000."""
 
 
@@ -52,11 +61,7 @@ def grid_memory_bytes(n: int) -> int:
 
 
 def check_grid(grid: Any) -> int:
-    if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)):
-        raise TypeError(f"`grid` must be an integer N ≥ 2 (an N×N grid), got {type(grid).__name__}.")
-    n = int(grid)
-    if n < 2:
-        raise ValueError(f"`grid` must be at least 2 (an N×N grid of cells), got {n}.")
+    n = integer("grid", grid, minimum=2, what=" (an N×N grid of cells)")
     need = grid_memory_bytes(n)
     if need > MAX_GRID_BYTES:
         raise ValueError(
@@ -112,10 +117,13 @@ class BasinResult:
         Accepted steps and right-hand-side evaluations per trajectory.
     equilibria : list of dict
         The targets (u, v, r, psi, stable, pursuer_radius, certificate).
-    basin_label : int
+    basin_label : int or None
         The label whose basin ``fraction``/``area`` measure: the common equilibrium
         (r*, ψ*) for followers, R_E (label 0) for the farthest evader, (r_s2, ψ_s2)
-        for the circle law.
+        for the circle law; None when there is no such equilibrium (e.g. the leader
+        does not settle by t_final, or the circle law has no stable equilibrium).
+        It is never a negative label: undecided, escaped or collided cells are never
+        "in the basin".
     seconds : float
         Wall-clock time of the whole computation (leader table included).
     """
@@ -133,7 +141,7 @@ class BasinResult:
     n_steps: np.ndarray
     n_rhs: np.ndarray
     equilibria: list
-    basin_label: int
+    basin_label: int | None
     t_final: float
     rtol: float
     atol: float
@@ -151,17 +159,20 @@ class BasinResult:
 
     @property
     def in_basin(self) -> np.ndarray:
+        """Boolean (N, N): the cell's trajectory settled at ``basin_label`` (all False without one)."""
+        if self.basin_label is None:
+            return np.zeros(self.labels.shape, dtype=bool)
         return self.labels == self.basin_label
 
     @property
     def fraction(self) -> float:
-        """Share of grid cells whose trajectory settled at ``basin_label``."""
-        return float(np.mean(self.in_basin)) if self.basin_label >= 0 else 0.0
+        """Share of grid cells whose trajectory settled at ``basin_label`` (0 without one)."""
+        return float(np.mean(self.in_basin))
 
     @property
     def area(self) -> float:
         """Basin area estimate: number of basin cells × cell area."""
-        return float(np.sum(self.in_basin)) * self.cell_area if self.basin_label >= 0 else 0.0
+        return float(np.sum(self.in_basin)) * self.cell_area
 
     @property
     def convergence_time(self) -> np.ndarray:
@@ -178,6 +189,11 @@ class BasinResult:
             out[f"equilibrium_{j}"] = int(np.sum(self.labels == j))
         return out
 
+    @property
+    def basin_note(self) -> str:
+        """Why there is no basin label (empty when there is one)."""
+        return str(self.info.get("basin_note", ""))
+
     def summary(self) -> dict[str, Any]:
         return {
             "case": self.case,
@@ -190,6 +206,7 @@ class BasinResult:
             "rtol": self.rtol,
             "atol": self.atol,
             "basin_label": self.basin_label,
+            "basin_note": self.basin_note,
             "fraction": self.fraction,
             "area": self.area,
             "counts": self.counts(),
@@ -219,7 +236,11 @@ class BasinResult:
         arrays, meta = load_npz_with_sidecar(path)
         if meta.get("kind") != "herdkit.BasinResult":
             raise ValueError(f"{str(path)!r} does not hold a herdkit basin map.")
-        info = {k: meta[k] for k in ("settle_tol", "leader_settle_time", "workers") if k in meta}
+        info = {k: meta[k] for k in ("settle_tol", "collision_distance", "leader_settle_time", "workers", "basin_note")
+                if k in meta}
+        label = meta["basin_label"]
+        # herdkit 0.1.0 wrote -1 for "no basin label"
+        label = None if label is None or int(label) < 0 else int(label)
         return cls(
             case=meta["case"],
             params=HerdingParams.from_dict(meta["params"]),
@@ -234,7 +255,7 @@ class BasinResult:
             n_steps=arrays["n_steps"],
             n_rhs=arrays["n_rhs"],
             equilibria=meta["equilibria"],
-            basin_label=int(meta["basin_label"]),
+            basin_label=label,
             t_final=float(meta["t_final"]),
             rtol=float(meta["rtol"]),
             atol=float(meta["atol"]),
@@ -303,46 +324,111 @@ def _targets_follower(params: HerdingParams, kappa: float, table) -> tuple[list,
     return list(guesses), r_leader
 
 
-def check_basin_arguments(params, case, *, kappa, psi0, grid, extent, t_final, rtol, atol, settle_tol):
-    """Validate :func:`basin`'s arguments (shared with the tiled ``herdkit.sweep.run_basin``).
+def check_basin_arguments(params, case, *, kappa, psi0, grid, extent, t_final, rtol, atol, settle_tol,
+                          collision_distance=None, workers=None, progress=None):
+    """Validate :func:`basin`'s arguments (shared with the tiled ``herdkit.sweep.run_basin`` and the CLI).
 
-    Returns ``(n, extent, t_final, rtol, atol, kappa, psi0, settle_tol)`` normalised;
+    Returns ``(n, extent, t_final, rtol, atol, kappa, psi0, settle_tol)`` normalised
+    (κ defaults to :data:`herdkit.params.DEFAULT_KAPPA` in the follower case);
     raises TypeError/ValueError with one sentence naming the argument.
     """
     if not isinstance(params, HerdingParams):
         raise TypeError(f"`params` must be a HerdingParams, got {type(params).__name__}.")
     if case not in CASES:
         raise ValueError(f"`case` must be one of {', '.join(CASES)}, got {case!r}.")
+    if case == "circle" and not params.is_circle_law:
+        raise ValueError(f"the circle case is the circle law: give k1 = 0 (got k1 = {params.k1:g}).")
+    if case != "circle" and params.is_circle_law:
+        raise ValueError(f"the {case} case needs the spiral law (k1 > 0); for k1 = 0 use case 'circle'.")
     n = check_grid(grid)
     ext = check_extent((-params.R, params.R, -params.R, params.R) if extent is None else extent)
-    t_final = _finite("t_final", t_final)
-    if t_final <= 0:
-        raise ValueError(f"`t_final` must be positive, got {t_final:g}.")
-    for name, val in (("rtol", rtol), ("atol", atol)):
-        if _finite(name, val) <= 0:
-            raise ValueError(f"`{name}` must be positive, got {val:g}.")
+    t_final = positive("t_final", t_final)
+    rtol, atol = tolerances(rtol, atol)
     if case == "follower":
-        if kappa is None:
-            raise ValueError("the follower case needs the leader's start: give `kappa` (its radius κ > 0) and `psi0`.")
-        kappa = _finite("kappa", kappa)
-        if kappa <= 0:
-            raise ValueError(f"`kappa` must be positive (the leader's initial radius), got {kappa:g}.")
+        kappa = DEFAULT_KAPPA if kappa is None else positive("kappa", kappa)
         psi0 = _finite("psi0", psi0)
     else:
         if kappa is not None:
             raise ValueError(f"`kappa` only applies to the follower case; in the {case} case "
                              + ("each point's own radius is κ." if case == "farthest" else "κ plays no role."))
         kappa, psi0 = None, None
-    if case == "circle" and not params.is_circle_law:
-        raise ValueError(f"the circle case is the circle law: give k1 = 0 (got k1 = {params.k1:g}).")
-    if case != "circle" and params.is_circle_law:
-        raise ValueError(f"the {case} case needs the spiral law (k1 > 0); for k1 = 0 use case 'circle'.")
-    tol = 1e-3 * params.R if settle_tol is None else _finite("settle_tol", settle_tol)
-    return n, ext, t_final, float(rtol), float(atol), kappa, psi0, tol
+    tol = check_settle_tol(params, settle_tol)
+    delta = check_collision_distance(params, collision_distance)
+    check_atol(atol, settle_tol=tol, collision_distance=delta)
+    if workers is not None:
+        from ..engine.batch import _check_workers
+
+        _check_workers(workers)
+    check_progress(progress)
+    xmin, xmax, ymin, ymax = ext
+    check_spiral_length(params, "extent", max(abs(xmin), abs(xmax), abs(ymin), abs(ymax)))
+    if case == "follower":
+        check_spiral_length(params, "kappa", kappa)
+        from ..engine.batch import check_table_horizon
+
+        check_table_horizon(t_final)
+    return n, ext, t_final, rtol, atol, kappa, psi0, tol
+
+
+def basin_setup(params: HerdingParams, case: str, *, kappa, psi0, x, y, common: dict) -> dict:
+    """What every cell of a basin map shares: the targets, the basin label and, for followers, the leader table.
+
+    One place for :func:`basin` and the tiled ``herdkit.sweep.run_basin``. Returns a
+    dict with ``guesses`` (equilibrium guesses to certify), ``table`` (followers),
+    ``escape_radius`` (followers: the documented bound over the whole grid),
+    ``basin_label`` (None when there is no basin equilibrium), ``basin_note`` (why
+    not) and ``info``.
+    """
+    from ..engine import labels as L
+    from ..engine.batch import leader_table
+    from ..params import default_escape_radius
+
+    out: dict[str, Any] = {"guesses": [], "table": None, "escape_radius": None, "basin_label": None,
+                           "basin_note": "", "info": {}}
+    probe = np.array([[x[0], y[0]]])
+    if case == "circle":
+        out["guesses"] = _targets_circle(params)
+        targets = L.label_circle(params, probe, targets=out["guesses"], **common).targets
+        stable = [j for j, t in enumerate(targets) if t.stable]
+        if stable:
+            out["basin_label"] = stable[0]  # r_s2, the smaller root
+        else:
+            out["basin_note"] = "the circle law has no certified stable equilibrium for these parameters"
+        out["equilibria"] = [t.to_dict() for t in targets]
+        return out
+    if case == "farthest":
+        out["basin_label"] = 0
+        out["equilibria"] = [{"name": "R_E", "description": "the certified stable equilibrium of each point's own kappa"}]
+        return out
+    leader = (kappa * math.cos(psi0), kappa * math.sin(psi0))
+    table = leader_table(params, leader, common["t_final"], kappa=kappa, settle_tol=common["settle_tol"],
+                         collision_distance=common["collision_distance"])
+    out["info"].update(leader_settle_time=table.settle_time if table.settled else None,
+                       leader_status=int(table.status), leader_table_dt=table.dt)
+    if table.settled:
+        guesses, r_leader = _targets_follower(params, kappa, table)
+    else:
+        guesses, r_leader = [], math.nan
+    X, Y = np.meshgrid(x, y)
+    r_grid = float(np.max(np.hypot(X, Y)))
+    out.update(table=table, guesses=guesses, escape_radius=default_escape_radius(params, max(table.kappa, r_grid)))
+    targets = L.label_followers(params, table, probe, targets=guesses, escape_radius=out["escape_radius"],
+                                **common).targets
+    for j, t in enumerate(targets):
+        if t.stable and abs(t.r - r_leader) <= 1e-6 * max(1.0, r_leader):
+            out["basin_label"] = j
+    if out["basin_label"] is None:
+        out["basin_note"] = (
+            "the leader does not settle by t_final, so the followers have no equilibrium to reach; every cell is "
+            "undecided, escaped or collided (try a larger t_final)" if not table.settled
+            else "no certified stable follower equilibrium shares the leader's radius"
+        )
+    out["equilibria"] = [t.to_dict() for t in targets]
+    return out
 
 
 def basin(
-    params: HerdingParams,
+    params: HerdingParams | None = None,
     case: str = "follower",
     *,
     kappa: float | None = None,
@@ -355,17 +441,19 @@ def basin(
     settle_tol: float | None = None,
     collision_distance: float | None = None,
     workers: int | None = None,
-    progress: Callable[[int], None] | None = None,
+    progress: Progress = None,
 ) -> BasinResult:
     """Brute-force basin map of one of the paper's three cases on an N×N grid.
 
     Parameters
     ----------
-    params : HerdingParams
+    params : HerdingParams, optional
+        Default ``HerdingParams()``, the paper's worked example (spiral law).
     case : {"follower", "farthest", "circle"}
-        See the module docstring. ``circle`` needs ``params.k1 == 0``.
+        See the module docstring. ``circle`` needs the circle law (``k1=0``).
     kappa, psi0 : float
-        Follower case only (κ required): the leader starts at (κ cos ψ0, κ sin ψ0).
+        Follower case only: the leader starts at (κ cos ψ0, κ sin ψ0); κ defaults
+        to :data:`herdkit.params.DEFAULT_KAPPA` (1), ψ0 to 0 (the paper's Fig 3).
     grid : int
         N ≥ 2; the map has N×N cells (memory ≈ 80 bytes per cell).
     extent : (xmin, xmax, ymin, ymax), optional
@@ -380,65 +468,55 @@ def basin(
         Closer than this to the pursuer counts as collided (default 1e-3·R, as in ``simulate``).
     workers : int, optional
         Threads (default: all that Numba may use).
-    progress : callable, optional
-        Called with the number of trajectories finished after each chunk.
+    progress : bool or callable, optional
+        True: a bar on stderr; a callable is called with the number of trajectories
+        finished after each chunk.
 
     Returns
     -------
     BasinResult
+        ``basin_label`` is None (and ``fraction`` 0) when there is no basin
+        equilibrium; ``basin_note`` says why.
 
     Examples
     --------
     >>> import herdkit as hk
-    >>> res = hk.basin(hk.HerdingParams(k=1, omega=1, R=2), "circle", grid=16, t_final=60)
+    >>> res = hk.basin(hk.HerdingParams(k=1, omega=1, R=2, k1=0.0), "circle", grid=16, t_final=60)
     >>> res.labels.shape, res.basin_label
     ((16, 16), 0)
     """
+    params = HerdingParams() if params is None else params
     n, ext, t_final, rtol, atol, kappa, psi0, tol = check_basin_arguments(
         params, case, kappa=kappa, psi0=psi0, grid=grid, extent=extent, t_final=t_final,
-        rtol=rtol, atol=atol, settle_tol=settle_tol,
+        rtol=rtol, atol=atol, settle_tol=settle_tol, collision_distance=collision_distance, workers=workers,
+        progress=progress,
     )
-    if workers is not None:
-        from ..engine.batch import _check_workers
-
-        _check_workers(workers)
+    delta = check_collision_distance(params, collision_distance)
 
     from ..engine import labels as L
-    from ..engine.batch import available_workers, leader_table
+    from ..engine.batch import available_workers
 
     x, y = cell_centres(ext, n)
     X, Y = np.meshgrid(x, y)
     pts = np.stack([X.ravel(), Y.ravel()], axis=-1)
-    common = dict(t_final=t_final, rtol=rtol, atol=atol, settle_tol=tol, collision_distance=collision_distance,
-                  workers=workers, progress=progress)
+    common = dict(t_final=t_final, rtol=rtol, atol=atol, settle_tol=tol, collision_distance=delta)
     t0 = time.perf_counter()
-    info: dict[str, Any] = {"settle_tol": tol, "workers": workers or available_workers()}
-    if case == "circle":
-        guesses = _targets_circle(params)
-        res = L.label_circle(params, pts, targets=guesses, **common)
-        stable = [j for j, t in enumerate(res.targets) if t.stable]
-        basin_label = stable[0] if stable else -1  # r_s2, the smaller root
-    elif case == "farthest":
-        res = L.label_leaders(params, pts, **common)
-        basin_label = 0
-    else:
-        leader = (kappa * math.cos(psi0), kappa * math.sin(psi0))
-        table = leader_table(params, leader, t_final, kappa=kappa, settle_tol=tol,
-                             collision_distance=collision_distance)
-        info.update(leader_settle_time=table.settle_time if table.settled else None,
-                    leader_status=int(table.status), leader_table_dt=table.dt)
-        if table.settled:
-            guesses, r_leader = _targets_follower(params, kappa, table)
+    setup = basin_setup(params, case, kappa=kappa, psi0=psi0, x=x, y=y, common=common)
+    info: dict[str, Any] = {"settle_tol": tol, "collision_distance": delta, "workers": workers or available_workers(),
+                            **setup["info"]}
+    if setup["basin_note"]:
+        info["basin_note"] = setup["basin_note"]
+    with reporter(progress, total=n * n, unit="traj", desc=f"herdkit basin ({case})") as bar:
+        run = dict(common, workers=workers, progress=bar.update)
+        if case == "circle":
+            res = L.label_circle(params, pts, targets=setup["guesses"], **run)
+        elif case == "farthest":
+            res = L.label_leaders(params, pts, **run)
         else:
-            guesses, r_leader = [], math.nan
-        res = L.label_followers(params, table, pts, targets=guesses, **common)
-        basin_label = -1
-        for j, t in enumerate(res.targets):
-            if t.stable and abs(t.r - r_leader) <= 1e-6 * max(1.0, r_leader):
-                basin_label = j
+            res = L.label_followers(params, setup["table"], pts, targets=setup["guesses"],
+                                    escape_radius=setup["escape_radius"], **run)
     seconds = time.perf_counter() - t0
-    eq_dicts = [t.to_dict() for t in res.targets] if case != "farthest" else [
-        {"name": "R_E", "description": "the certified stable equilibrium of each point's own kappa"}]
+    eq_dicts = [t.to_dict() for t in res.targets] if case != "farthest" else setup["equilibria"]
     shape = (n, n)
     return BasinResult(
         case=case,
@@ -454,7 +532,7 @@ def basin(
         n_steps=res.n_steps.reshape(shape),
         n_rhs=res.n_rhs.reshape(shape),
         equilibria=eq_dicts,
-        basin_label=basin_label,
+        basin_label=setup["basin_label"],
         t_final=t_final,
         rtol=float(rtol),
         atol=float(atol),
@@ -479,7 +557,7 @@ def plot_basin(result: BasinResult, ax=None, *, title: str | None = None):
     # classes: 0 basin, 1 other equilibrium, 2 escaped, 3 collided, 4 undecided
     cls = np.full(lab.shape, 4, dtype=np.int8)
     cls[lab >= 0] = 1
-    cls[lab == result.basin_label] = 0
+    cls[result.in_basin] = 0
     cls[lab == ESCAPED] = 2
     cls[lab == COLLIDED] = 3
     names = ["basin", "other equilibrium", "escaped", "collided", "undecided"]

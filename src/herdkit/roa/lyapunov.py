@@ -46,6 +46,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import solve_continuous_lyapunov
 from scipy.optimize import minimize
 
+from .._validate import integer
+
 __all__ = ["LyapunovEllipse", "optimise_ellipse", "ellipse_boundary", "vdot_relative"]
 
 Array = NDArray[np.float64]
@@ -394,15 +396,17 @@ def _stable_equilibria(params, kappa):
 def leader_ellipse(params, kappa: float | None = None, *, equilibrium_index: int = 0, **options) -> LyapunovEllipse:
     """Ω0(κ): the optimised Lyapunov ellipse of the farthest evader's equilibrium (paper Problem 4).
 
-    For the spiral law (k1 > 0) ``kappa`` is required; for the circle law this is
+    For the spiral law (k1 > 0) ``kappa`` defaults to :data:`herdkit.params.DEFAULT_KAPPA`
+    (κ = 1, the paper's worked example); for the circle law this is
     Ω_s, the ellipse about (r_s2, ψ_s2) in the (u, v) frame. If several equilibria
     are stable (possible outside the paper's conditions), ``equilibrium_index``
     picks one, in order of radius. ``options`` go to :func:`optimise_ellipse`.
     """
     from ..stability import numeric_jacobian
 
-    if not params.is_circle_law and kappa is None:
-        raise ValueError("`kappa` (the farthest evader's initial radius) is required for the spiral law (k1 > 0).")
+    from ..equilibria import _check_kappa
+
+    kappa = _check_kappa(params, kappa)
     stable, every = _stable_equilibria(params, kappa)
     if not 0 <= equilibrium_index < len(stable):
         raise ValueError(f"`equilibrium_index` must be in [0, {len(stable) - 1}], got {equilibrium_index}.")
@@ -421,14 +425,29 @@ def leader_ellipse(params, kappa: float | None = None, *, equilibrium_index: int
     return LyapunovEllipse(**{**ell.__dict__, "extra": extra})
 
 
-def pi_roa_radius(ellipse: LyapunovEllipse) -> float:
+def pi_roa_radius(ellipse, kappa: float | None = None) -> float:
     """Radius of the pursuer-position-independent ROA Ŝ^{xy} = ∩_θ Ω_s(θ) (paper Section 5.4).
+
+    ``ellipse`` is a :class:`LyapunovEllipse`, or a :class:`~herdkit.HerdingParams`
+    whose ellipse is then computed with :func:`leader_ellipse` (``kappa`` for the
+    spiral law, default κ = 1). For the exact basin use
+    :attr:`herdkit.roa.ExactBasin.pi_roa_radius`.
 
     Rotating a set about the target by every θ and intersecting leaves the points x
     whose whole circle of radius |x| lies in the set. For a convex set (an ellipse)
     that is the disc of radius = distance from the target to the boundary when the
     target is inside, and empty (radius 0) when it is not.
     """
+    from ..params import HerdingParams
+
+    if isinstance(ellipse, HerdingParams):
+        ellipse = leader_ellipse(ellipse, kappa)
+    elif kappa is not None:
+        raise ValueError("`kappa` applies only when the first argument is a HerdingParams (the ellipse has its own).")
+    if not isinstance(ellipse, LyapunovEllipse):
+        raise TypeError(
+            f"`ellipse` must be a LyapunovEllipse or a HerdingParams, got {type(ellipse).__name__}."
+        )
     if not ellipse.contains(np.zeros(2)):
         return 0.0
     # min over the boundary of |c + w|: minimise exactly on a fine boundary, then polish
@@ -506,26 +525,27 @@ def kappa_upper_bound(params) -> float:
     return math.log(g) / (2.0 * params.k1)
 
 
-def kappa_sweep(params, kappas: ArrayLike | int = 16, *, n_angles: int = 720, **options) -> KappaSweep:
+def kappa_sweep(params, n: int = 16, *, kappas: ArrayLike | None = None, n_angles: int = 720, **options) -> KappaSweep:
     """Ω0(κ) for κ on a grid in (0, c] (paper Fig 4) and the union Ŝ of the admitted starts.
 
-    ``kappas`` is a number (an int ≥ 2) of equally spaced κ in (0, c], or explicit
-    values, each in (0, c]. The paper restricts ψ0(0) to (−π/2, π/2) in R̄0(κ) but
+    ``n`` (an int ≥ 2) equally spaced κ in (0, c], or explicit ``kappas``, each in
+    (0, c]. The paper restricts ψ0(0) to (−π/2, π/2) in R̄0(κ) but
     then treats R(κ) as the whole circle r = κ; herdkit uses the whole circle.
     The union's area ∫ 2π κ · (admitted fraction) dκ uses the trapezoid rule from
     κ = 0 (where the circle, and so the arc, has length 0).
     """
     c = kappa_upper_bound(params)
-    if isinstance(n_angles, bool) or not isinstance(n_angles, (int, np.integer)) or n_angles < 8:
-        raise ValueError(f"`n_angles` must be an integer of at least 8, got {n_angles!r}.")
-    if isinstance(kappas, (int, np.integer)) and not isinstance(kappas, bool):
-        if kappas < 2:
-            raise ValueError(f"`kappas` must be at least 2 grid points, got {kappas}.")
-        ks = np.linspace(c / kappas, c * (1 - 1e-9), int(kappas))
+    n_angles = integer("n_angles", n_angles, minimum=8)
+    if kappas is None:
+        n = integer("n", n, minimum=2, what=" (the number of kappa values; give explicit ones with kappas=)")
+        ks = np.linspace(c / n, c * (1 - 1e-9), n)
     else:
-        ks = np.asarray(kappas, dtype=float).ravel()
+        try:
+            ks = np.asarray(kappas, dtype=float).ravel()
+        except (TypeError, ValueError):
+            raise TypeError("`kappas` must be an array of kappa values.") from None
         if ks.size == 0 or not np.all(np.isfinite(ks)):
-            raise ValueError("`kappas` must be a count (int >= 2) or finite values.")
+            raise ValueError("`kappas` must be a non-empty array of finite values.")
         bad = ks[(ks <= 0) | (ks > c)]
         if bad.size:
             raise ValueError(f"every kappa must lie in (0, c] = (0, {c:.6g}] (c = ln(2 k1^2 R^2)/(2 k1)); got {bad[0]:g}.")

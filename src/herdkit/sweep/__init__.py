@@ -19,7 +19,7 @@ Examples
 --------
 >>> import herdkit as hk
 >>> from herdkit.sweep import run_basin
->>> p = hk.HerdingParams(k=1, omega=1, R=2)
+>>> p = hk.HerdingParams(k=1, omega=1, R=2, k1=0.0)
 >>> a = run_basin(p, "circle", grid=12, tile=5, t_final=60)
 >>> b = hk.basin(p, "circle", grid=12, t_final=60)
 >>> bool((a.labels == b.labels).all()), a.info["run"]["n_chunks"]

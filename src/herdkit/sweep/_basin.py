@@ -4,13 +4,13 @@ The N×N grid of cell centres is computed once for the whole map (``cell_centres
 and cut into T×T tiles; a tile labels its slice of those very points, so every cell
 has exactly the coordinates it has in the one-shot map. Everything a label depends on
 besides its own point — the leader table, the targets, the followers' escape radius
-(10·max(R, κ, max over the *whole* grid of r)) — is computed once by the client and
+(10·max(R, κ, max over the *whole* grid of r)) — is computed once by the client with
+:func:`herdkit.roa.basin.basin_setup`, the same function :func:`herdkit.basin` uses, and
 shared, so each trajectory is the same computation as in :func:`herdkit.basin`.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -94,52 +94,25 @@ def basin_job(
 
     Returns the job and what :func:`run_basin` needs to assemble a BasinResult.
     """
-    from ..roa.basin import _targets_circle, _targets_follower, cell_centres, check_basin_arguments
+    from ..params import check_collision_distance
+    from ..roa.basin import basin_setup, cell_centres, check_basin_arguments
 
     n, ext, t_final, rtol, atol, kappa, psi0, tol = check_basin_arguments(
         params, case, kappa=kappa, psi0=psi0, grid=grid, extent=extent, t_final=t_final,
-        rtol=rtol, atol=atol, settle_tol=settle_tol,
+        rtol=rtol, atol=atol, settle_tol=settle_tol, collision_distance=collision_distance,
     )
+    delta = check_collision_distance(params, collision_distance)
     tile = _check_tile(tile)
 
-    from ..engine import labels as L
-    from ..engine.batch import leader_table
-
     x, y = cell_centres(ext, n)
-    common = dict(t_final=t_final, rtol=rtol, atol=atol, settle_tol=tol,
-                  collision_distance=collision_distance)
+    common = dict(t_final=t_final, rtol=rtol, atol=atol, settle_tol=tol, collision_distance=delta)
     ctx = _BasinContext(params, case, x, y, common)
-    info: dict[str, Any] = {"settle_tol": tol}
-    probe = np.array([[x[0], y[0]]])
-    if case == "circle":
-        ctx.guesses = _targets_circle(params)
-        targets = L.label_circle(params, probe, targets=ctx.guesses, **common).targets
-        stable = [j for j, t in enumerate(targets) if t.stable]
-        basin_label = stable[0] if stable else -1
-        eq_dicts = [t.to_dict() for t in targets]
-    elif case == "farthest":
-        basin_label = 0
-        eq_dicts = [{"name": "R_E", "description": "the certified stable equilibrium of each point's own kappa"}]
-    else:
-        leader = (kappa * math.cos(psi0), kappa * math.sin(psi0))
-        table = leader_table(params, leader, t_final, kappa=kappa, settle_tol=tol, collision_distance=collision_distance)
-        info.update(leader_settle_time=table.settle_time if table.settled else None,
-                    leader_status=int(table.status), leader_table_dt=table.dt)
-        if table.settled:
-            guesses, r_leader = _targets_follower(params, kappa, table)
-        else:
-            guesses, r_leader = [], math.nan
-        # herdkit.basin's default escape radius is 10·max(R, κ, max r over its points): use the whole grid's
-        X, Y = np.meshgrid(x, y)
-        r_grid = float(np.max(np.hypot(X, Y)))
-        ctx.table, ctx.guesses, ctx.escape_radius = table, guesses, 10.0 * max(params.R, table.kappa, r_grid)
-        targets = L.label_followers(params, table, probe, targets=guesses, escape_radius=ctx.escape_radius,
-                                    **common).targets
-        basin_label = -1
-        for j, t in enumerate(targets):
-            if t.stable and abs(t.r - r_leader) <= 1e-6 * max(1.0, r_leader):
-                basin_label = j
-        eq_dicts = [t.to_dict() for t in targets]
+    setup = basin_setup(params, case, kappa=kappa, psi0=psi0, x=x, y=y, common=common)
+    ctx.table, ctx.guesses, ctx.escape_radius = setup["table"], setup["guesses"], setup["escape_radius"]
+    info: dict[str, Any] = {"settle_tol": tol, "collision_distance": delta, **setup["info"]}
+    if setup["basin_note"]:
+        info["basin_note"] = setup["basin_note"]
+    basin_label, eq_dicts = setup["basin_label"], setup["equilibria"]
 
     items = []
     for a in range(0, n, tile):
@@ -147,7 +120,7 @@ def basin_job(
             items.append({"index": len(items), "rows": [a, min(n, a + tile)], "cols": [b, min(n, b + tile)]})
     spec = {"params": params.to_dict(), "case": case, "kappa": kappa, "psi0": psi0, "grid": n, "extent": list(ext),
             "t_final": t_final, "rtol": float(rtol), "atol": float(atol), "settle_tol": tol,
-            "collision_distance": collision_distance}
+            "collision_distance": delta}
     layout = {"tile": tile, "n_tiles": len(items), "order": "row-major tiles of rows x cols"}
     job = ChunkJob(kind="basin", spec=spec, layout=layout, items=items, task=_basin_tile, context=ctx,
                    weights=[(it["rows"][1] - it["rows"][0]) * (it["cols"][1] - it["cols"][0]) for it in items],

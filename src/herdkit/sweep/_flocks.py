@@ -40,7 +40,7 @@ def _flock_chunk(ctx: dict, item: dict, threads: int | None) -> dict:
     out = {"final_uv": [], "status": [], "kappa": [], "distance": []}
     for i in range(item["start"], item["stop"]):
         flock = random_flock(ctx["n_evaders"], ctx["radius"], ctx["seed"], i)
-        res = simulate_flock(p, flock, np.array([ctx["t_final"]]), rtol=ctx["rtol"], atol=ctx["atol"], store=1,
+        res = simulate_flock(p, flock, ctx["t_final"], t_eval=[ctx["t_final"]], rtol=ctx["rtol"], atol=ctx["atol"], store=1,
                              workers=threads)
         eqs = equilibria(p, None if p.is_circle_law else res.kappa)
         target = np.array([eqs[0].u, eqs[0].v]) if eqs else np.full(2, np.nan)

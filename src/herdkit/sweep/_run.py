@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import numpy as np
 
+from .._progress import Progress, check_progress, reporter
+from .._validate import integer
 from ._executors import Executor, make_executor
 from ._store import ChunkError, ChunkStore
 
@@ -116,39 +117,6 @@ def maybe_inject_failure(index: int) -> None:
             raise RuntimeError(f"injected failure of chunk {index}")
 
 
-def _progress_bar(progress, total: int, initial: int, unit: str, desc: str):
-    """tqdm on stderr (progress=True), a callable (called with units done), or nothing."""
-    if progress is True:
-        from tqdm import tqdm
-
-        return tqdm(total=total, initial=initial, unit=unit, unit_scale=total > 10_000, desc=desc, file=sys.stderr,
-                    mininterval=0.5, smoothing=0.1, dynamic_ncols=True)
-    if callable(progress):
-        if initial:
-            progress(initial)
-
-        class _Callback:
-            def update(self, n):
-                progress(n)
-
-            def close(self):
-                pass
-
-            def write(self, s):
-                pass
-
-        return _Callback()
-    return None
-
-
-def _notice(bar, text: str) -> None:
-    """One line on stderr, above the tqdm bar when one is showing; printed even without progress."""
-    if bar is not None:
-        bar.write(text, file=sys.stderr)
-    else:
-        print(text, file=sys.stderr, flush=True)
-
-
 def run_chunks(
     job: ChunkJob,
     *,
@@ -156,7 +124,7 @@ def run_chunks(
     resume: bool = False,
     executor: Executor | str | None = None,
     retries: int = 2,
-    progress: bool | Callable[[int], None] | None = None,
+    progress: Progress = None,
     desc: str = "herdkit",
 ) -> tuple[list[dict], RunReport]:
     """Compute every chunk of ``job`` (reusing those already in ``store``); return them in order.
@@ -169,8 +137,8 @@ def run_chunks(
     index, and ``job.expected``); any other is named with the reason on stderr and in
     ``report.recomputed``, then computed again and overwritten.
     """
-    if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
-        raise ValueError(f"`retries` must be a non-negative integer, got {retries!r}.")
+    retries = integer("retries", retries, minimum=0)
+    check_progress(progress)
     t0 = time.perf_counter()
     n = len(job.items)
     weights = list(job.weights) if job.weights else [1] * n
@@ -193,45 +161,43 @@ def run_chunks(
     ex = make_executor(executor) if own_executor else executor
     report.executor = ex.describe()
     hook = _hook()
-    bar = _progress_bar(progress, sum(weights), sum(weights[i] for i in report.reused), job.unit, desc)
     failed: dict[int, str] = {}
     link = getattr(ex, "dashboard_link", None)
-    for i, reason in report.recomputed:
-        _notice(bar if progress is True else None,
-                f"{desc}: stored chunk {i} ({st.chunk_path(i).name}) cannot be reused, {reason}; recomputing it.")
-    if todo and progress is True and link:
-        bar.write(f"{desc}: Dask dashboard (task progress) at {link}")
     try:
-        if todo:
-            ex.start(job.task, job.context)
-            pending = {ex.submit(job.items[i]): (i, 1) for i in todo}
-            while pending:
-                for h in ex.wait_some(pending):
-                    i, attempt = pending.pop(h)
-                    try:
-                        arrays = ex.result(h)
-                    except Exception as exc:  # the task's own error, or a lost worker
-                        msg = f"{type(exc).__name__}: {exc}"
-                        if attempt <= retries:
-                            report.retried.append((i, attempt, msg))
-                            if bar is not None:
-                                bar.write(f"{desc}: chunk {i} failed ({msg}); retrying (attempt {attempt + 1} of {retries + 1}).")
-                            pending[ex.submit(job.items[i])] = (i, attempt + 1)
-                        else:
-                            failed[i] = msg
-                        continue
-                    arrays = {k: np.asarray(v) for k, v in arrays.items()}
-                    if st is not None:
-                        st.write(i, arrays)
-                    results[i] = arrays
-                    report.computed.append(i)
-                    if bar is not None:
+        with reporter(progress, total=sum(weights), initial=sum(weights[i] for i in report.reused), unit=job.unit,
+                      desc=desc) as bar:
+            for i, reason in report.recomputed:
+                bar.notice(f"{desc}: stored chunk {i} ({st.chunk_path(i).name}) cannot be reused, {reason}; "
+                           f"recomputing it.")
+            if todo and link:
+                bar.write(f"{desc}: Dask dashboard (task progress) at {link}")
+            if todo:
+                ex.start(job.task, job.context)
+                pending = {ex.submit(job.items[i]): (i, 1) for i in todo}
+                while pending:
+                    for h in ex.wait_some(pending):
+                        i, attempt = pending.pop(h)
+                        try:
+                            arrays = ex.result(h)
+                        except Exception as exc:  # the task's own error, or a lost worker
+                            msg = f"{type(exc).__name__}: {exc}"
+                            if attempt <= retries:
+                                report.retried.append((i, attempt, msg))
+                                bar.notice(f"{desc}: chunk {i} failed ({msg}); retrying (attempt {attempt + 1} of "
+                                           f"{retries + 1}).")
+                                pending[ex.submit(job.items[i])] = (i, attempt + 1)
+                            else:
+                                failed[i] = msg
+                            continue
+                        arrays = {k: np.asarray(v) for k, v in arrays.items()}
+                        if st is not None:
+                            st.write(i, arrays)
+                        results[i] = arrays
+                        report.computed.append(i)
                         bar.update(weights[i])
-                    if "interrupt_after" in hook and len(report.computed) >= int(hook["interrupt_after"]):
-                        raise KeyboardInterrupt  # test hook: the client dies after k chunks
+                        if "interrupt_after" in hook and len(report.computed) >= int(hook["interrupt_after"]):
+                            raise KeyboardInterrupt  # test hook: the client dies after k chunks
     finally:
-        if bar is not None:
-            bar.close()
         if own_executor:
             ex.close()
         else:
