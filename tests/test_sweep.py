@@ -226,8 +226,8 @@ def test_unknown_options_are_errors():
         run_basin(SPIRAL, "follower", grid=4, kapa=1.0)  # type: ignore[call-arg]
     with pytest.raises(ValueError, match="`tile` must be a positive integer"):
         run_basin(SPIRAL, "follower", grid=4, tile=0, **W1)
-    with pytest.raises(ValueError, match="needs `kappa`"):
-        parameter_sweep(k1="0,1", kappa=None)
+    with pytest.raises(TypeError, match="`params` must be a HerdingParams"):
+        parameter_sweep(1.0)  # the axes are keywords; the first argument is the base law
 
 
 # --------------------------------------------------------------------------- CLI

@@ -10,7 +10,7 @@ Evaders with a Single Herder". Public surface::
 
 from . import dynamics, frames
 from ._version import __version__
-from .params import HerdingParams, as_flock, kappa_of, leader_of
+from .params import DEFAULT_KAPPA, PAPER_EXAMPLE, HerdingParams, as_flock, kappa_of, leader_of
 from .simulate import escape_bound, simulate
 from .trajectory import Event, Status, Trajectory
 from .equilibria import (
@@ -32,6 +32,8 @@ from .sweep import SweepResult, parameter_sweep, run_basin
 __all__ = [
     "__version__",
     "HerdingParams",
+    "PAPER_EXAMPLE",
+    "DEFAULT_KAPPA",
     "as_flock",
     "kappa_of",
     "leader_of",

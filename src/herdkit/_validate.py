@@ -8,8 +8,9 @@ in backticks (`t_final`); the command line rewrites them into its option names
 
 from __future__ import annotations
 
+import functools
 import math
-from typing import Any
+from typing import Any, Callable, TypeVar
 
 import numpy as np
 
@@ -22,7 +23,10 @@ __all__ = [
     "RTOL_MIN",
     "RTOL_MAX",
     "MAX_MEMORY",
+    "refuse_overflow",
 ]
+
+F = TypeVar("F", bound=Callable[..., Any])
 
 MAX_MEMORY = 8 * 1024**3
 """Largest working memory one call plans for (8 GiB): larger jobs are refused up front with
@@ -90,3 +94,31 @@ def tolerances(rtol: Any, atol: Any) -> tuple[float, float]:
         )
     a = positive("atol", atol)
     return r, a
+
+
+def refuse_overflow(func: F) -> F:
+    """Turn floating-point overflow, division by zero and invalid operations inside ``func`` into one sentence.
+
+    Extreme but finite parameters (1e300, 1e-300) can push the powers the model's
+    formulas form (R³, d⁻³, e^{k1 r}) out of double range. Rather than a traceback or
+    a silent inf/NaN, the call is refused with a ValueError that says so. Underflow to
+    zero is left alone (it is harmless wherever it occurs here).
+    """
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            with np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
+                return func(*args, **kwargs)
+        except (OverflowError, ZeroDivisionError, FloatingPointError) as exc:
+            params = next((a for a in args if hasattr(a, "to_dict") and hasattr(a, "k1")), None)
+            at = ""
+            if params is not None:
+                at = " at " + ", ".join(f"{k} = {v:g}" for k, v in params.to_dict().items())
+            what = {OverflowError: "overflows", ZeroDivisionError: "divides by zero"}.get(type(exc), "leaves the double range")
+            raise ValueError(
+                f"the arithmetic of {func.__name__} {what} in double precision{at}; choose less extreme values "
+                f"(the model depends only on k/(omega R^3), k1 R and kappa/R)."
+            ) from None
+
+    return wrapper  # type: ignore[return-value]

@@ -31,6 +31,7 @@ from numpy.typing import ArrayLike
 from scipy.optimize import brentq
 
 from ._validate import positive as _positive
+from ._validate import refuse_overflow
 from .equilibria import Equilibrium, _check_kappa, equilibria
 from .params import HerdingParams, as_flock, kappa_of
 from .stability import Stability, stability
@@ -102,6 +103,7 @@ class Design:
         }
 
 
+@refuse_overflow
 def design_omega(params: HerdingParams, radius: float, *, kappa: float | None = None) -> Design:
     """ω that places the stable equilibrium of the farthest evader at ``radius`` (from eq. ``cubic_equation``).
 
@@ -185,6 +187,7 @@ def design_omega(params: HerdingParams, radius: float, *, kappa: float | None = 
 # --------------------------------------------------------------------------- rate design (circle law)
 
 
+@refuse_overflow
 def circle_rate(*, k: float, R: float, radius: float) -> float:
     """Convergence rate −max Re λ of the circle law's stable equilibrium at ``radius`` with ω chosen for it.
 
@@ -200,6 +203,7 @@ def circle_rate(*, k: float, R: float, radius: float) -> float:
     return (k - real_root) / (2.0 * gap**1.5)
 
 
+@refuse_overflow
 def max_circle_rate(*, k: float, radius: float) -> tuple[float, float]:
     """The largest circle-law convergence rate achievable at ``radius``, and the R that gives it.
 
@@ -247,6 +251,7 @@ class RateDesign:
         }
 
 
+@refuse_overflow
 def design_circle_rate(params: HerdingParams, radius: float, rate: float) -> RateDesign:
     """Circle law: R and ω giving the stable equilibrium at ``radius`` with convergence ``rate``.
 
@@ -401,6 +406,7 @@ class OmegaLimitTable:
         }
 
 
+@refuse_overflow
 def omega_limit_table(params: HerdingParams, kappa: float | None = None, omegas: ArrayLike | None = None) -> OmegaLimitTable:
     """Track the smallest (herding) equilibrium as ω grows: r* → 0, R* → R e^{−k1 κ}, ψ* → π/2.
 

@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from ._validate import positive
+from ._validate import positive, refuse_overflow
 from .params import DEFAULT_KAPPA, HerdingParams, check_spiral_length
 
 __all__ = [
@@ -132,6 +132,7 @@ class Condition:
         }
 
 
+@refuse_overflow
 def conditions(params: HerdingParams, kappa: float | None = None) -> dict[str, Condition]:
     """The paper's sufficient conditions as data: value, bound and whether each holds.
 
@@ -309,6 +310,7 @@ def cubic_residual(r: Any, params: HerdingParams, kappa: float | None = None) ->
     return r**3 - params.R**2 * np.exp(2.0 * shift) * r + params.k / params.omega
 
 
+@refuse_overflow
 def circle_roots_cardano(params: HerdingParams) -> np.ndarray:
     """The three roots (r_s1, r_s2, r_s3) of r³ − R² r + k/ω = 0 by Cardano (eq. ``special_threeroots``).
 
@@ -335,6 +337,7 @@ def circle_roots_cardano(params: HerdingParams) -> np.ndarray:
     )
 
 
+@refuse_overflow
 def circle_roots_trigonometric(params: HerdingParams) -> np.ndarray:
     """The real roots (r_s1, r_s2, r_s3) of r³ − R² r + k/ω = 0 in trigonometric form (Appendix C).
 
@@ -357,6 +360,7 @@ def circle_roots_trigonometric(params: HerdingParams) -> np.ndarray:
     return np.array([scale * math.cos(theta1 / 3.0 - 2.0 * math.pi * m / 3.0) for m in range(3)])
 
 
+@refuse_overflow
 def circle_roots_numeric(params: HerdingParams) -> np.ndarray:
     """Positive roots of r³ − R² r + k/ω = 0 by bracketing on [0, R/√3] and [R/√3, R] (ascending).
 
@@ -409,6 +413,7 @@ def _critical_points(params: HerdingParams) -> list[float]:
     return sorted(out)
 
 
+@refuse_overflow
 def spiral_roots(params: HerdingParams, kappa: float | None = None) -> list[tuple[float, int]]:
     """All positive roots of eq. ``cubic_equation`` as (r, multiplicity), ascending.
 
@@ -478,6 +483,7 @@ def _circle_report(params: HerdingParams, kappa: float | None) -> EquilibriumRep
     return EquilibriumReport(params, kappa, eqs, conds, "")
 
 
+@refuse_overflow
 def equilibrium_report(params: HerdingParams, kappa: float | None = None) -> EquilibriumReport:
     """Equilibria of the leader's system with the conditions and, if there are none, the reason.
 
@@ -505,6 +511,7 @@ def equilibrium_report(params: HerdingParams, kappa: float | None = None) -> Equ
     return EquilibriumReport(params, kappa, tuple(eqs), conditions(params, kappa), reason)
 
 
+@refuse_overflow
 def equilibria(params: HerdingParams, kappa: float | None = None) -> list[Equilibrium]:
     """All equilibria (r*, ψ*) of the farthest evader's system, sorted by radius.
 
@@ -536,6 +543,7 @@ def equilibria(params: HerdingParams, kappa: float | None = None) -> list[Equili
     return list(equilibrium_report(params, kappa).equilibria)
 
 
+@refuse_overflow
 def follower_equilibria(
     params: HerdingParams, kappa: float | None = None, *, leader: Equilibrium | None = None
 ) -> list[Equilibrium]:
@@ -581,6 +589,7 @@ def follower_equilibria(
     return sorted(out, key=lambda e: e.r)
 
 
+@refuse_overflow
 def common_equilibrium(params: HerdingParams, kappa: float | None = None) -> Equilibrium | None:
     """The equilibrium shared by all evaders (Theorem 13): the leader's smallest equilibrium.
 

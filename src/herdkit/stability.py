@@ -35,6 +35,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._validate import refuse_overflow
 from .dynamics import rhs_rpsi, rhs_uv
 from .equilibria import (
     Condition,
@@ -74,6 +75,7 @@ def _pieces(params: HerdingParams, eq: Equilibrium) -> tuple[float, float, float
     return eq.r, eq.pursuer_radius, s, c
 
 
+@refuse_overflow
 def follower_jacobian(params: HerdingParams, eq: Equilibrium) -> Array:
     """J2, a follower's 2×2 Jacobian in (r, ψ) at ``eq`` (eq. ``jacobian for other``, Appendix B).
 
@@ -92,6 +94,7 @@ def follower_jacobian(params: HerdingParams, eq: Equilibrium) -> Array:
     )
 
 
+@refuse_overflow
 def coupling_block(params: HerdingParams, eq: Equilibrium) -> Array:
     """B = ∂(ṙ_i, ψ̇_i)/∂(r0, ψ0) of a follower at ``eq``: [[−k k1 c/(R*² s³), 0], [−2k k1/(r* R*² s²), 0]].
 
@@ -105,6 +108,7 @@ def coupling_block(params: HerdingParams, eq: Equilibrium) -> Array:
     return np.array([[-k * k1 * c / (Rs**2 * s**3), 0.0], [-2.0 * k * k1 / (r * Rs**2 * s**2), 0.0]])
 
 
+@refuse_overflow
 def leader_jacobian(params: HerdingParams, eq: Equilibrium) -> Array:
     """J1, the farthest evader's 2×2 Jacobian in (r, ψ) at ``eq`` (eq. ``jacobian for farthest``, Appendix A).
 
@@ -124,6 +128,7 @@ def leader_jacobian(params: HerdingParams, eq: Equilibrium) -> Array:
     )
 
 
+@refuse_overflow
 def flock_jacobian(
     params: HerdingParams,
     eq: Equilibrium,
@@ -363,6 +368,7 @@ class Stability:
         }
 
 
+@refuse_overflow
 def stability(params: HerdingParams, eq: Equilibrium) -> Stability:
     """Eigenvalues, kind and convergence rate of ``eq`` for the leader, a follower and the flock.
 
@@ -439,6 +445,7 @@ class TheoryReport:
         }
 
 
+@refuse_overflow
 def theory_report(params: HerdingParams, kappa: float | None = None) -> TheoryReport:
     """Conditions, all equilibria and their stability for one parameter set (never refused).
 

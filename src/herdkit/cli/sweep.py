@@ -12,11 +12,13 @@ import sys
 from pathlib import Path
 
 from .._io import check_writable
+from ..params import DEFAULT_KAPPA, PAPER_EXAMPLE
 from ._common import emit_json, positive_int, positive_real, real
 
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
 GRID_HELP = "a value, a comma list (1,2,4) or START:STOP:N (N points, linspace)"
-DEFAULTS = {"k": "1", "omega": "2", "R": "2", "k1": "1", "kappa": "1"}
+DEFAULTS = {**{name: f"{value:g}" for name, value in PAPER_EXAMPLE.items()}, "kappa": f"{DEFAULT_KAPPA:g}"}
+"""The paper's worked example, as every command defaults to it (herdkit.params)."""
 
 
 def add_scale_arguments(parser: argparse.ArgumentParser, *, store_option: str = "--out") -> None:
@@ -182,7 +184,7 @@ def run(args: argparse.Namespace) -> int:
     options = dict(basin_grid=args.basin_grid, basin_extent=args.basin_extent, t_final=args.t_final, rtol=args.rtol,
                    atol=args.atol, ellipse=args.ellipse, chunk_size=args.chunk_size)
     # validate everything before any work (and before a store or cluster exists)
-    job, _ = sweep_job(*(axes[a] for a in AXES), **options)
+    job, _ = sweep_job(**axes, **options)
     swept = [a for a in AXES if axes[a] is not None and len(axes[a]) > 1]
     if args.plot is not None:
         check_plottable(swept)
@@ -205,7 +207,7 @@ def run(args: argparse.Namespace) -> int:
                         resume=args.resume, argument="--out")
     executor = executor_from_args(args)
     try:
-        res = parameter_sweep(*(axes[a] for a in AXES), **options, store=args.out, resume=True,
+        res = parameter_sweep(**axes, **options, store=args.out, resume=True,
                               executor=executor, retries=args.retries, progress=not args.no_progress)
     except SweepError as exc:
         print(f"herdkit sweep: error: {exc}", file=sys.stderr)

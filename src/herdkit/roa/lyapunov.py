@@ -46,7 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import solve_continuous_lyapunov
 from scipy.optimize import minimize
 
-from .._validate import integer
+from .._validate import integer, refuse_overflow
 
 __all__ = ["LyapunovEllipse", "optimise_ellipse", "ellipse_boundary", "vdot_relative"]
 
@@ -393,6 +393,7 @@ def _stable_equilibria(params, kappa):
     return stable, report.equilibria
 
 
+@refuse_overflow
 def leader_ellipse(params, kappa: float | None = None, *, equilibrium_index: int = 0, **options) -> LyapunovEllipse:
     """Ω0(κ): the optimised Lyapunov ellipse of the farthest evader's equilibrium (paper Problem 4).
 
@@ -402,9 +403,8 @@ def leader_ellipse(params, kappa: float | None = None, *, equilibrium_index: int
     are stable (possible outside the paper's conditions), ``equilibrium_index``
     picks one, in order of radius. ``options`` go to :func:`optimise_ellipse`.
     """
-    from ..stability import numeric_jacobian
-
     from ..equilibria import _check_kappa
+    from ..stability import numeric_jacobian
 
     kappa = _check_kappa(params, kappa)
     stable, every = _stable_equilibria(params, kappa)
@@ -425,6 +425,7 @@ def leader_ellipse(params, kappa: float | None = None, *, equilibrium_index: int
     return LyapunovEllipse(**{**ell.__dict__, "extra": extra})
 
 
+@refuse_overflow
 def pi_roa_radius(ellipse, kappa: float | None = None) -> float:
     """Radius of the pursuer-position-independent ROA Ŝ^{xy} = ∩_θ Ω_s(θ) (paper Section 5.4).
 
@@ -515,6 +516,7 @@ class KappaSweep:
         }
 
 
+@refuse_overflow
 def kappa_upper_bound(params) -> float:
     """c = ln(2k1²R²)/(2k1), the paper's bound on κ; requires 2k1²R² > 1."""
     if params.is_circle_law:
@@ -525,6 +527,7 @@ def kappa_upper_bound(params) -> float:
     return math.log(g) / (2.0 * params.k1)
 
 
+@refuse_overflow
 def kappa_sweep(params, n: int = 16, *, kappas: ArrayLike | None = None, n_angles: int = 720, **options) -> KappaSweep:
     """Ω0(κ) for κ on a grid in (0, c] (paper Fig 4) and the union Ŝ of the admitted starts.
 

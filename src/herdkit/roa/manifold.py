@@ -24,6 +24,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
+from .._validate import refuse_overflow
+
 __all__ = [
     "pursuer_singular_points",
     "ManifoldBranch",
@@ -270,6 +272,7 @@ def _basin_from_saddle(params, kappa, saddle_eq, stable_eq, **options) -> ExactB
     )
 
 
+@refuse_overflow
 def circle_basin_boundary(params, **options) -> ExactBasin:
     """The exact basin of (r_s2, ψ_s2) under the circle law, bounded by the stable manifold of (r_s1, ψ_s1)."""
     from ..equilibria import equilibrium_report
@@ -283,6 +286,7 @@ def circle_basin_boundary(params, **options) -> ExactBasin:
     return _basin_from_saddle(params, None, labels["r_s1"], labels["r_s2"], **options)
 
 
+@refuse_overflow
 def leader_basin_boundary(params, kappa: float, **options) -> ExactBasin:
     """The farthest evader's exact basin at fixed κ (spiral law), where its system has a saddle.
 

@@ -36,7 +36,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from ..params import HerdingParams
+from ..params import DEFAULT_KAPPA, HerdingParams
 from ._run import ChunkJob, maybe_inject_failure, run_chunks
 
 __all__ = ["AXES", "parse_grid", "parameter_sweep", "SweepResult", "sweep_job"]
@@ -261,13 +261,29 @@ class SweepResult:
 # --------------------------------------------------------------------------- driver
 
 
+def _axes_values(params: HerdingParams | None, given: dict) -> dict:
+    """Each axis: the value given (a number, a sequence or a grid spec), else the base ``params``' own
+    (κ: :data:`herdkit.params.DEFAULT_KAPPA`)."""
+    if params is None:
+        params = HerdingParams()
+    if not isinstance(params, HerdingParams):
+        raise TypeError(f"`params` must be a HerdingParams, got {type(params).__name__}.")
+    base = {**params.to_dict(), "kappa": DEFAULT_KAPPA}
+    return {a: (base[a] if given[a] is None else given[a]) for a in AXES}
+
+
+def _circle_only(k1_axis: np.ndarray) -> bool:
+    return bool(np.all(k1_axis == 0.0))
+
+
 def sweep_job(
-    k: Any = 1.0,
-    omega: Any = 2.0,
-    R: Any = 2.0,
-    k1: Any = 1.0,
-    kappa: Any = 1.0,
+    params: HerdingParams | None = None,
     *,
+    k: Any = None,
+    omega: Any = None,
+    R: Any = None,
+    k1: Any = None,
+    kappa: Any = None,
     basin_grid: int | None = None,
     basin_extent: Sequence[float] | None = None,
     t_final: float = 100.0,
@@ -277,20 +293,20 @@ def sweep_job(
     chunk_size: int | None = None,
 ) -> tuple[ChunkJob, dict]:
     """Validate every point, cut the grid into chunks; returns the job and the axes."""
+    values = _axes_values(params, {"k": k, "omega": omega, "R": R, "k1": k1, "kappa": kappa})
     axes = {}
-    for name, value in zip(AXES, (k, omega, R, k1, kappa)):
-        arr = _axis(name, value)
-        axes[name] = np.array([math.nan]) if arr is None else arr
-        if arr is None and name != "kappa":
-            raise ValueError(f"`{name}` is required (a number or a grid).")
+    for name, value in values.items():
+        axes[name] = _axis(name, value)
+    if kappa is None and _circle_only(axes["k1"]):
+        axes["kappa"] = np.array([math.nan])  # the circle law has no kappa
     mesh = np.meshgrid(*(axes[a] for a in AXES), indexing="ij")
     points = np.stack([m.ravel() for m in mesh], axis=-1)
     for p in points:
         try:
-            params = HerdingParams(*p[:4])
+            point = HerdingParams(*p[:4])
         except (ValueError, TypeError) as exc:
             raise ValueError(f"the grid point k={p[0]:g}, omega={p[1]:g}, R={p[2]:g}, k1={p[3]:g} is invalid: {exc}") from None
-        if not params.is_circle_law:
+        if not point.is_circle_law:
             if math.isnan(p[4]):
                 raise ValueError("the spiral law (k1 > 0) needs `kappa` (the farthest evader's initial radius).")
             if p[4] <= 0:
@@ -326,12 +342,13 @@ def sweep_job(
 
 
 def parameter_sweep(
-    k: Any = 1.0,
-    omega: Any = 2.0,
-    R: Any = 2.0,
-    k1: Any = 1.0,
-    kappa: Any = 1.0,
+    params: HerdingParams | None = None,
     *,
+    k: Any = None,
+    omega: Any = None,
+    R: Any = None,
+    k1: Any = None,
+    kappa: Any = None,
     basin_grid: int | None = None,
     basin_extent: Sequence[float] | None = None,
     t_final: float = 100.0,
@@ -349,10 +366,13 @@ def parameter_sweep(
 
     Parameters
     ----------
+    params : HerdingParams, optional
+        The base law (default ``HerdingParams()``, the paper's worked example): every
+        axis not given keeps its value.
     k, omega, R, k1, kappa : float, sequence, or str
         A value, a sequence of values, or a grid spec (``"1:5:9"``, ``"1,2,4"``; see
-        :func:`parse_grid`). The grid is their Cartesian product. ``kappa`` may be None
-        for circle-law sweeps (k1 = 0 everywhere).
+        :func:`parse_grid`). The grid is their Cartesian product. κ defaults to
+        :data:`herdkit.params.DEFAULT_KAPPA`; it plays no role where k1 = 0.
     basin_grid : int, optional
         Also compute basin fraction and area on an N×N grid (engine) at every point.
     basin_extent : (xmin, xmax, ymin, ymax), optional
@@ -373,12 +393,13 @@ def parameter_sweep(
     Examples
     --------
     >>> from herdkit.sweep import parameter_sweep
-    >>> res = parameter_sweep(omega="1:3:3", R=2.0, k1=1.0, kappa=1.0)
+    >>> import herdkit as hk
+    >>> res = parameter_sweep(hk.HerdingParams(), omega="1:3:3")
     >>> res.swept, [round(r, 4) for r in res.columns["r_star"].tolist()]
     (['omega'], [0.645, 0.4458, 0.3464])
     """
     t0 = time.perf_counter()
-    job, extra = sweep_job(k, omega, R, k1, kappa, basin_grid=basin_grid, basin_extent=basin_extent, t_final=t_final,
+    job, extra = sweep_job(params, k=k, omega=omega, R=R, k1=k1, kappa=kappa, basin_grid=basin_grid, basin_extent=basin_extent, t_final=t_final,
                            rtol=rtol, atol=atol, ellipse=ellipse, chunk_size=chunk_size)
     chunks, report = run_chunks(job, store=store, resume=resume, executor=executor, retries=retries,
                                 progress=progress, desc="herdkit sweep")
