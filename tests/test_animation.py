@@ -36,7 +36,7 @@ def test_frames_never_exceed_samples(traj, tmp_path):
 
 
 def test_mp4_through_imageio_ffmpeg(traj, tmp_path):
-    pytest.importorskip("imageio_ffmpeg", reason="the 'video' extra (imageio-ffmpeg) is not installed")
+    import imageio_ffmpeg  # noqa: F401  (the video extra, part of the test extra: a missing one fails, never skips)
     info = traj.animate(tmp_path / "run.mp4", frames=8, dpi=40)
     data = info.path.read_bytes()
     assert info.n_frames == 8 and b"ftyp" in data[:64]

@@ -11,8 +11,9 @@ from herdkit.paper.reproduce import reproduce
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 
-@pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed (.ci/run installs it: apt-get install chromium)")
 def test_report_html_loads_every_image_in_chromium(tmp_path):
+    # a required tool, not an optional one: the test fails (never skips) without it
+    assert CHROMIUM is not None, "this test needs Debian's chromium: apt-get install chromium (.ci/run installs it)"
     res = reproduce(tmp_path / "paper", only="cos_sin2,cubic,fig8,fig12", quality="quick", progress=None)
     html = res.out / "report.html"
     n_embedded = html.read_text().count("<img ")

@@ -318,7 +318,7 @@ def test_cli_interrupted_says_how_to_resume(tmp_path, monkeypatch, capsys):
 
 
 def test_parquet_table_equals_csv(tmp_path):
-    pq = pytest.importorskip("pyarrow.parquet")
+    import pyarrow.parquet as pq  # the parquet extra, part of the test extra: a missing one fails, never skips
     assert main(["sweep", "--omega", "1,2", "--k1", "0,1", "--table", str(tmp_path / "t.csv"), "--no-progress"]) == 0
     table = pq.read_table(tmp_path / "t.parquet").to_pydict()
     ref = parameter_sweep(omega="1,2", k1="0,1")

@@ -239,7 +239,7 @@ class SweepResult:
             import pyarrow as pa
             import pyarrow.parquet as pq
         except ImportError:
-            raise ValueError("writing Parquet needs pyarrow; install it with `pip install pyarrow`.") from None
+            raise ValueError("writing Parquet needs pyarrow; install it with `pip install \"herdkit[parquet]\"`.") from None
         from .._io import atomic_write
 
         table = pa.table({c: self.columns[c] for c in self.columns})
