@@ -7,7 +7,7 @@ import pytest
 
 from herdkit.cli import main
 
-QUICK = ["--quick", "--only", "cubic,fig5,fig8"]
+QUICK = ["--quick", "--only", "fig5,fig8a,fig10a"]
 
 
 def run(capsys, *argv):
@@ -29,10 +29,10 @@ def produced(tmp_path_factory):
 
 def test_reproduce_writes_figures_numbers_and_reports(produced):
     files = sorted(p.name for p in (produced / "figures").iterdir())
-    assert files == ["cubic.png", "cubic.svg", "fig5.png", "fig5.svg", "fig8.png", "fig8.svg"]
+    assert files == ["fig10a.png", "fig10a.svg", "fig5.png", "fig5.svg", "fig8a.png", "fig8a.svg"]
     from PIL import Image
 
-    with Image.open(produced / "animations" / "fig8.gif") as im:
+    with Image.open(produced / "animations" / "fig10a.gif") as im:
         assert im.n_frames == 30  # quick
     doc = json.loads((produced / "numbers.json").read_text())
     assert doc["quality"] == "quick"
@@ -40,38 +40,41 @@ def test_reproduce_writes_figures_numbers_and_reports(produced):
 
     eq = hk.equilibria(hk.HerdingParams(1.0, 2.0, 2.0, 1.0), kappa=math.hypot(0.7071, 0.7071))[0]
     by_id = {n["id"]: n for n in doc["numbers"]}
-    assert by_id["fig5.r_star"]["herdkit"] == eq.r and by_id["fig9.psi_star"]["herdkit"] == eq.psi
-    assert by_id["fig9.psi_star"]["verdict"] == "differs" and by_id["fig5.R_star"]["verdict"] == "reproduced"
+    assert by_id["fig8a.r_star"]["herdkit"] == eq.r and by_id["fig10b.psi_star"]["herdkit"] == eq.psi
+    assert by_id["fig10b.psi_star"]["verdict"] == "differs" and by_id["fig8a.R_star"]["verdict"] == "reproduced"
+    assert by_id["fig5.max"]["errata"] == "E15"
     assert {n["verdict"] for n in doc["numbers"]} <= {"reproduced", "differs"}
-    assert doc["figures"]["fig5"] == {"png": "figures/fig5.png", "svg": "figures/fig5.svg"}
-    assert set(doc["figures"]) == {"cubic", "fig5", "fig8"}
-    assert doc["figures"]["fig8"]["gif"] == "animations/fig8.gif"
-    assert all(set(n["figures"]) & {"cubic", "fig5", "fig8"} for n in doc["numbers"])  # --only narrows the numbers
+    assert doc["figures"]["fig8a"] == {"png": "figures/fig8a.png", "svg": "figures/fig8a.svg"}
+    assert set(doc["figures"]) == {"fig5", "fig8a", "fig10a"}
+    assert doc["figures"]["fig10a"]["gif"] == "animations/fig10a.gif"
+    assert all(set(n["figures"]) & {"fig5", "fig8a", "fig10a"} for n in doc["numbers"])  # --only narrows the numbers
     md = (produced / "report.md").read_text()
-    assert "![fig5](figures/fig5.png)" in md and "## Errata" in md and "E1." in md
+    assert "![fig8a](figures/fig8a.png)" in md and "## Errata" in md and "E1." in md
+    assert "### Fig 8(a): one evader" in md and "Paper label `singh8`" in md
+    assert "numbered as in the arXiv version" in md and "issue" not in md.lower()
     html = (produced / "report.html").read_text()
     assert html.count("data:image/png;base64,") == 3 and html.count("data:image/gif;base64,") == 1
-    assert "imagesLoaded" in html
+    assert "imagesLoaded" in html and "issue" not in html.lower()
     assert 'src="figures/' not in html  # self-contained: no links to image files
     assert leftovers(produced.parent) == []
     assert oct(produced.stat().st_mode & 0o777) != oct(0o700)
 
 
 def test_progress_goes_to_stderr(tmp_path, capsys):
-    code, out, err = run(capsys, "--out", str(tmp_path / "r"), "--quick", "--only", "cubic")
+    code, out, err = run(capsys, "--out", str(tmp_path / "r"), "--quick", "--only", "fig5")
     assert code == 0 and out == ""
-    assert "[1/2] cubic" in err and "numbers.json" in err
+    assert "[1/2] fig5" in err and "numbers.json" in err
 
 
 def test_non_empty_folder_is_refused_without_force(produced, tmp_path, capsys):
     folder = tmp_path / "busy"
     folder.mkdir()
     (folder / "keep.txt").write_text("mine")
-    code, out, err = run(capsys, "--out", str(folder), "--quick", "--only", "cubic")
+    code, out, err = run(capsys, "--out", str(folder), "--quick", "--only", "fig5")
     assert code == 2 and out == ""
     assert err.count("\n") == 1 and "--force" in err and "Traceback" not in err
     assert [p.name for p in folder.iterdir()] == ["keep.txt"] and leftovers(tmp_path) == []
-    code, _, _ = run(capsys, "--out", str(folder), "--quick", "--only", "cubic", "--force")
+    code, _, _ = run(capsys, "--out", str(folder), "--quick", "--only", "fig5", "--force")
     assert code == 0 and not (folder / "keep.txt").exists() and (folder / "report.html").exists()
     assert leftovers(tmp_path) == []
 
@@ -80,10 +83,14 @@ def test_unknown_figure_name_is_refused(tmp_path, capsys):
     code, out, err = run(capsys, "--out", str(tmp_path / "r"), "--only", "fig5,fig99")
     assert code == 2 and "fig99" in err and "fig5" in err and err.count("\n") == 1
     assert list(tmp_path.iterdir()) == []
+    # the names before the arXiv numbering are gone (0.x API): refused, naming the figures
+    for old in ("cubic", "cos_sin2", "singh17", "fig12", "fig8"):
+        code, out, err = run(capsys, "--out", str(tmp_path / "r"), "--only", old)
+        assert code == 2 and repr(old) in err and "fig8a" in err and err.count("\n") == 1
 
 
 def test_unwritable_or_missing_folder_is_refused(tmp_path, capsys):
-    code, _, err = run(capsys, "--out", "/sys/herdkit-reproduce-test", "--quick", "--only", "cubic")
+    code, _, err = run(capsys, "--out", "/sys/herdkit-reproduce-test", "--quick", "--only", "fig5")
     assert code == 2 and "cannot write" in err and err.count("\n") == 1
     code, _, err = run(capsys, "--out", str(tmp_path / "no" / "such" / "dir"), "--quick")
     assert code == 2 and "does not exist" in err
@@ -102,23 +109,23 @@ def test_a_crash_midway_leaves_nothing(tmp_path, monkeypatch):
 
     monkeypatch.setattr(numbers, "numbers_document", boom)
     with pytest.raises(RuntimeError):
-        rep.reproduce(tmp_path / "r", only="cubic", quality="quick", progress=None)
+        rep.reproduce(tmp_path / "r", only="fig5", quality="quick", progress=None)
     assert list(tmp_path.iterdir()) == []
 
 
 def test_a_failing_figure_is_reported_and_the_rest_written(tmp_path, monkeypatch, capsys):
     from herdkit.paper import FIGURES
 
-    spec = FIGURES["fig5"]
+    spec = FIGURES["fig8a"]
 
     def boom(**kw):
         raise ValueError("the optimiser did not converge")
 
-    monkeypatch.setitem(FIGURES, "fig5", type(spec)(**{**spec.__dict__, "make": boom}))
-    code, out, err = run(capsys, "--out", str(tmp_path / "r"), "--quick", "--only", "cubic,fig5")
-    assert code == 1 and "fig5: FAILED" in err and "could not be computed (fig5)" in err
+    monkeypatch.setitem(FIGURES, "fig8a", type(spec)(**{**spec.__dict__, "make": boom}))
+    code, out, err = run(capsys, "--out", str(tmp_path / "r"), "--quick", "--only", "fig5,fig8a")
+    assert code == 1 and "fig8a: FAILED" in err and "could not be computed (fig8a)" in err
     res = tmp_path / "r"
-    assert sorted(p.name for p in (res / "figures").iterdir()) == ["cubic.png", "cubic.svg"]
+    assert sorted(p.name for p in (res / "figures").iterdir()) == ["fig5.png", "fig5.svg"]
     assert "the optimiser did not converge" in (res / "report.md").read_text()
     doc = json.loads((res / "numbers.json").read_text())
-    assert "not_reproduced" in doc["figures"]["fig5"]
+    assert "not_reproduced" in doc["figures"]["fig8a"]

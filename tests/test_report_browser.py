@@ -4,8 +4,6 @@ import re
 import shutil
 import subprocess
 
-import pytest
-
 from herdkit.paper.reproduce import reproduce
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -14,10 +12,10 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 def test_report_html_loads_every_image_in_chromium(tmp_path):
     # a required tool, not an optional one: the test fails (never skips) without it
     assert CHROMIUM is not None, "this test needs Debian's chromium: apt-get install chromium (.ci/run installs it)"
-    res = reproduce(tmp_path / "paper", only="cos_sin2,cubic,fig8,fig12", quality="quick", progress=None)
+    res = reproduce(tmp_path / "paper", only="fig4,fig5,fig7,fig10a", quality="quick", progress=None)
     html = res.out / "report.html"
     n_embedded = html.read_text().count("<img ")
-    assert n_embedded == len(res.figures) + 1 >= 4  # every figure, and fig8's animation (a GIF)
+    assert n_embedded == len(res.figures) + 1 >= 4  # every figure, and fig10a's animation (a GIF)
     profile = tmp_path / "profile"
     cmd = [
         CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",

@@ -2,7 +2,7 @@
 
 In the rotating (r, ψ) frame the model is time invariant (paper eq. ``transferred_dynamics``)
 and an equilibrium of the farthest evader (the *leader*, the paper's evader 0) is a
-root r of (paper eq. ``cubic_equation``, the issue's eq. (10))
+root r of the paper's eq. (9) (LaTeX label ``eq:cubic_equation``)
 
     f(r) = r³ − R² e^{2 k1 (r − κ)} r + k/ω = 0,
 
@@ -14,7 +14,7 @@ closed forms of eq. ``special_threeroots`` (Cardano) and Appendix C (trigonometr
 Every follower sees the pursuer on the leader's limit circle, so its equilibria are
 the positive roots of r³ − R*² r + k/ω = 0: the leader's radius and, when
 k/(ω R*³) < 2/(3√3), a second one (the paper's Theorem 13 misses it; see
-``docs/errata.md``). :func:`follower_equilibria` returns both.
+``herdkit/paper/errata.md``). :func:`follower_equilibria` returns both.
 
 How roots are found robustly (spiral law): for r > 0, f(r) = 0 iff
 
@@ -29,7 +29,7 @@ overflows however large r gets. This also proves the first claim of Lemma 2: at 
 three positive roots, and an odd number counted with multiplicity.
 
 Results are numbered as the paper's LaTeX source numbers them (theorems, lemmas,
-corollaries, propositions, remarks and problems share one counter); ``docs/errata.md``
+corollaries, propositions, remarks and problems share one counter); ``herdkit/paper/errata.md``
 lists each result with its LaTeX label.
 """
 

@@ -20,7 +20,7 @@ With s = sin ψ*, c = cos ψ* (so r* = R* c):
 
 The paper's J1 and J2 agree with these (and with the numerics); its circle-law J
 (Section 5.2) has a wrong (2, 1) entry and its trace/determinant steps have slips —
-see ``docs/errata.md``. Every analytic matrix here is tested against
+see ``herdkit/paper/errata.md``. Every analytic matrix here is tested against
 :func:`numeric_flock_jacobian`, central differences of :func:`herdkit.dynamics.rhs_rpsi`
 and :func:`herdkit.dynamics.rhs_uv` (the model's one right-hand side; complex-step
 differentiation cannot pass through its ``np.hypot`` and float casts).
@@ -419,7 +419,7 @@ def stability(params: HerdingParams, eq: Equilibrium) -> Stability:
 class TheoryReport:
     """Everything ``herdkit equilibrium`` prints: conditions, equilibria and their stability.
 
-    :meth:`to_dict` is the issue's JSON contract: ``params``, ``kappa``,
+    :meth:`to_dict` is the JSON contract of ``herdkit equilibrium --json``: ``params``, ``kappa``,
     ``conditions`` {name: {value, bound, holds, ...}} and ``equilibria``
     [{r, psi, u, v, pursuer_radius, eigenvalues, follower_eigenvalues, kind, rate, ...}],
     plus ``reason`` (why there are none, else empty).

@@ -9,17 +9,17 @@ from ..params import HerdingParams
 
 __all__ = ["Quality", "QUALITIES", "quality_of", "SPIRAL", "CIRCLE", "LEADER_START", "FOLLOWER_START", "CIRCLE_STARTS"]
 
-# The paper's spiral-law example (Section 3.2, Figs 3-9): R = 2, k = 1, k1 = 1, omega = 2 (or 5).
+# The paper's spiral-law example (Section 3.2; Figs 2, 3 and 8-10): R = 2, k = 1, k1 = 1, omega = 2 (or 5).
 SPIRAL = {"k": 1.0, "R": 2.0, "k1": 1.0}
-# The circle law of Section 5 and Figs 10-12: R = 2, k = 1 (omega: see each figure).
+# The circle law of Section 5 (Figs 4-7) and Fig 11: R = 2, k = 1 (omega: see each figure).
 CIRCLE = {"k": 1.0, "R": 2.0, "k1": 0.0}
 
 LEADER_START = (0.7071, 0.7071)
-"""Evader 0 of Figs 5-9, as printed (kappa = 0.99999, the paper's kappa = 1)."""
+"""Evader 0 of Figs 8-10, as printed (kappa = 0.99999, the paper's kappa = 1)."""
 FOLLOWER_START = (-0.3535, 0.3535)
-"""The second evader of Figs 8-9, as printed."""
+"""The second evader of Fig 10, as printed."""
 CIRCLE_STARTS = ((0.5, 0.5), (-0.8, 0.3), (0.2, -0.9))
-"""Three evaders of Figs 10-11. The paper does not give them; herdkit's choice, documented:
+"""Three evaders of Fig 11. The paper does not give them; herdkit's choice, documented:
 radii 0.71, 0.85, 0.92, spread around the target, all inside the basin of (r_s2, psi_s2)."""
 
 

@@ -1,7 +1,7 @@
-"""Figures 10-11: three evaders under the circle law (k1 = 0), xy and (u, v) frames.
+"""Fig 11 (a) and (b): three evaders under the circle law (k1 = 0), xy and (u, v) frames.
 
 R = 2, k = 1. The caption says ω = 2 but the equilibrium the text states,
-(r_s2, ψ_s2) = (0.2541, 1.4434), is the one for ω = 1 (errata E2). The figures are
+(r_s2, ψ_s2) = (0.2541, 1.4434), is the one for ω = 1 (errata E2). The sub-figures are
 drawn at ω = 1, where the stated numbers hold; ``numbers.json`` records both. The
 three starting positions are not in the paper: herdkit uses
 :data:`herdkit.paper._common.CIRCLE_STARTS`.
@@ -16,7 +16,7 @@ from ..plotting import draw_circle, draw_point, new_axes, plot_trajectory
 from ..simulate import simulate
 from ._common import CIRCLE, CIRCLE_STARTS, params, quality_of
 
-__all__ = ["fig10", "fig11", "circle_run", "OMEGA"]
+__all__ = ["fig11a", "fig11b", "circle_run", "OMEGA"]
 
 OMEGA = 1.0
 """The ω at which the text's equilibrium holds (the caption's ω = 2 does not; errata E2)."""
@@ -51,7 +51,7 @@ def _legend_outside(ax):
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="x-small", borderaxespad=0.0)
 
 
-def _fig10(ax=None, *, omega: float = OMEGA, quality="default"):
+def _fig11a(ax=None, *, omega: float = OMEGA, quality="default"):
     traj, eqs = circle_run(omega, quality=quality)
     fig, ax = new_axes(ax, figsize=(8.5, 6.0))
     plot_trajectory(traj, "xy", ax, max_paths=3)
@@ -65,7 +65,7 @@ def _fig10(ax=None, *, omega: float = OMEGA, quality="default"):
     return fig, _values(traj, eqs)
 
 
-def _fig11(ax=None, *, omega: float = OMEGA, quality="default"):
+def _fig11b(ax=None, *, omega: float = OMEGA, quality="default"):
     traj, eqs = circle_run(omega, quality=quality)
     fig, ax = new_axes(ax, figsize=(8.5, 6.0))
     plot_trajectory(traj, "uv", ax, max_paths=3)
@@ -81,14 +81,16 @@ def _fig11(ax=None, *, omega: float = OMEGA, quality="default"):
     return fig, _values(traj, eqs)
 
 
-def fig10(ax=None, *, omega: float = OMEGA, quality="default"):
-    """Three evaders under the circle law in the xy frame: they converge onto the stable
-    limit cycle L2 (radius r_s2) inside the pursuer circle; the unstable cycle L1 (r_s1)
-    is drawn too. ω = 1 by default (see the module docstring). Returns the figure."""
-    return _fig10(ax, omega=omega, quality=quality)[0]
+def fig11a(ax=None, *, omega: float = OMEGA, quality="default"):
+    """Fig 11(a): three evaders under the circle law in the xy frame (paper label
+    ``multiple_pursuer_simulation_actual``): they converge onto the stable limit cycle L2
+    (radius r_s2) inside the pursuer circle; the unstable cycle L1 (r_s1) is drawn too.
+    ω = 1 by default (see the module docstring). Returns the figure."""
+    return _fig11a(ax, omega=omega, quality=quality)[0]
 
 
-def fig11(ax=None, *, omega: float = OMEGA, quality="default"):
-    """The run of Fig 10 in the (u, v) frame: all three converge to (r_s2, ψ_s2); the
+def fig11b(ax=None, *, omega: float = OMEGA, quality="default"):
+    """Fig 11(b): the run of Fig 11(a) in the (u, v) frame (paper label
+    ``multiple_evader_simulation_transferred``): all three converge to (r_s2, ψ_s2); the
     saddle (r_s1, ψ_s1) is marked. Returns the figure."""
-    return _fig11(ax, omega=omega, quality=quality)[0]
+    return _fig11b(ax, omega=omega, quality=quality)[0]

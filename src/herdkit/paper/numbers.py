@@ -5,8 +5,10 @@ A *stated number* is printed in the paper (e.g. r0* = 0.4458): herdkit's value, 
 when it rounds to the printed digits. A *formula value* is what one of the paper's
 printed expressions gives at the example's parameters; it is compared with herdkit's
 computation to a relative 1e-9. A *claim* (a trajectory converges, an ordering holds)
-is checked numerically. Where they differ the reason comes from ``docs/errata.md``
-(entry named in ``errata``) or, for findings made here, is given in full.
+is checked numerically. Where they differ the reason comes from the errata
+(``herdkit/paper/errata.md``, entry named in ``errata``) or, for findings made here, is
+given in full. Figures and results are numbered as in the arXiv version (LaTeX counters
+of the source); an id starts with the figure's name in :data:`herdkit.paper.FIGURES`.
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ class PaperNumber:
     Attributes
     ----------
     id : str
-        Stable key, e.g. ``"fig5.r_star"``.
+        Stable key, e.g. ``"fig8a.r_star"``.
     where : str
         Where the paper states it (figure, caption or result, with its LaTeX label).
     quantity : str
@@ -56,7 +58,7 @@ class PaperNumber:
     reason : str
         Why it differs (or how it was reproduced, when that needs saying).
     errata : str or None
-        The entry of ``docs/errata.md`` (``"E1"``...), or ``"new"`` for a finding made here.
+        The errata entry (``"E1"``...), or ``"new"`` for a finding made here.
     source : str
         The herdkit call that gives ``herdkit``.
     figures : list of str
@@ -131,44 +133,45 @@ def paper_numbers(quality: str = "default") -> list[PaperNumber]:
     out: list[PaperNumber] = []
     kappa = math.hypot(*LEADER_START)
 
-    # ---- Figs 5-7: one evader, spiral law
-    for omega, r_txt, R_txt, fig_xy, lab in ((2.0, "0.4458", "1.149", "fig5", "singh8"), (5.0, "0.2434", "0.9385", "fig6", "singh9")):
+    # ---- Figs 8-9: one evader, spiral law
+    for omega, r_txt, R_txt, fig_xy, lab in ((2.0, "0.4458", "1.149", "fig8a", "singh8"), (5.0, "0.2434", "0.9385", "fig8b", "singh9")):
         p = params(SPIRAL, omega)
         eq = equilibria(p, kappa=kappa)[0]
         tr = _settled(p, [LEADER_START], 80.0)
         src = f"herdkit.equilibria(HerdingParams(k=1, omega={omega:g}, R=2, k1=1), kappa={kappa:.7f})[0]"
-        cap = f"Fig {fig_xy[3:]} caption ({'a' if omega == 2 else 'b'}; label {lab})"
+        cap = f"Fig 8({fig_xy[-1]}) caption (label {lab})"
         out.append(_stated(f"{fig_xy}.r_star", cap, f"r0* (omega = {omega:g})", r_txt, eq.r, simulated=tr.final_radii[0],
-                           source=src + ".r", figures=[fig_xy, "fig7"]))
+                           source=src + ".r", figures=[fig_xy, "fig9"]))
         out.append(_stated(f"{fig_xy}.R_star", cap, f"R* (omega = {omega:g})", R_txt, eq.pursuer_radius,
                            simulated=tr.final_pursuer_radius, source=src + ".pursuer_radius", figures=[fig_xy]))
-        sub = "singh10" if omega == 2 else "singh11"
-        out.append(_stated(f"fig7.r_star.omega{omega:g}", f"Fig 7 subcaption (label {sub})", f"r0* (omega = {omega:g})",
-                           r_txt, eq.r, simulated=tr.final_radii[0], source=src + ".r", figures=["fig7"]))
+        sub, panel = ("singh10", "a") if omega == 2 else ("singh11", "b")
+        out.append(_stated(f"fig9.r_star.omega{omega:g}", f"Fig 9({panel}) subcaption (label {sub})", f"r0* (omega = {omega:g})",
+                           r_txt, eq.r, simulated=tr.final_radii[0], source=src + ".r", figures=["fig9"]))
 
-    # ---- Figs 8-9: two evaders
+    # ---- Fig 10: two evaders
     p = params(SPIRAL, 2.0)
     eq = equilibria(p, kappa=kappa)[0]
     tr = _settled(p, [LEADER_START, FOLLOWER_START], 80.0)
     src = f"herdkit.equilibria(HerdingParams(k=1, omega=2, R=2, k1=1), kappa={kappa:.7f})[0]"
-    where = "Section 6.1.2 text on Figs 8-9 (labels singh12, singh13)"
-    out.append(_stated("fig9.r_star", where, "common r* of both evaders", "0.4458", eq.r,
-                       simulated=float(tr.final_radii[np.argmax(np.abs(tr.final_radii - eq.r))]), source=src + ".r", figures=["fig8", "fig9"]))
+    where = "Section 6.1.2 text on Fig 10 (labels singh12, singh13)"
+    out.append(_stated("fig10b.r_star", where, "common r* of both evaders", "0.4458", eq.r,
+                       simulated=float(tr.final_radii[np.argmax(np.abs(tr.final_radii - eq.r))]), source=src + ".r",
+                       figures=["fig10a", "fig10b"]))
     eq_k1 = equilibria(p, kappa=1.0)[0]
     out.append(_stated(
-        "fig9.psi_star", where, "common psi* of both evaders", "1.1728", eq.psi, simulated=float(tr.final_psi[0]),
-        source=src + ".psi", figures=["fig8", "fig9"], errata="E1",
+        "fig10b.psi_star", where, "common psi* of both evaders", "1.1728", eq.psi, simulated=float(tr.final_psi[0]),
+        source=src + ".psi", figures=["fig10a", "fig10b"], errata="E1",
         reason_if_differs=(
             f"herdkit gives psi* = {eq.psi:.6f} (simulation {tr.final_psi[0]:.6f}, both evaders; kappa = 1 exactly gives "
             f"{eq_k1.psi:.6f}); r* and R* agree to the printed digits, psi* does not. Not a kappa-rounding effect: "
             "probably a typo for 1.1724 or read off a run that had not settled (errata E1)."),
     ))
 
-    # ---- Fig 4 caption: R* = 1.15 and two trajectories
+    # ---- Fig 2 caption: R* = 1.15 and two trajectories
     eq1 = equilibria(p, kappa=1.0)[0]
-    out.append(_stated("fig4.R_star", "Fig 4 caption (label fig:singh22)", "R* for kappa = 1, omega = 2", "1.15",
+    out.append(_stated("fig2.R_star", "Fig 2 caption (label fig:singh22)", "R* for kappa = 1, omega = 2", "1.15",
                        eq1.pursuer_radius, source="herdkit.equilibria(HerdingParams(1, 2, 2, 1), kappa=1.0)[0].pursuer_radius",
-                       figures=["fig4"]))
+                       figures=["fig2"]))
     for name, (r0, psi0) in (("start_1_0", (1.0, 0.0)), ("start_1_0.5216", (1.0, 0.5216))):
         start = (r0 * math.cos(psi0), r0 * math.sin(psi0))
         trc = _settled(p, [start], 80.0)
@@ -180,11 +183,11 @@ def paper_numbers(quality: str = "default") -> list[PaperNumber]:
             note = (f" Read as (u, v) = (1, 0.5216) the start has r = {alt.kappa:.4f} != kappa = 1 and converges to "
                     f"r0*({alt.kappa:.4f}) = {alt_eq.r:.4f} instead, so the caption's pair is (r, psi).")
         out.append(_claim(
-            f"fig4.{name}", "Fig 4 caption (label fig:singh22)",
+            f"fig2.{name}", "Fig 2 caption (label fig:singh22)",
             f"trajectory from (r, psi) = ({r0:g}, {psi0:g}) converges to (r0*(1), psi0*(1))",
             f"starts at ({r0:g}, {psi0:g}) converge to (r0*(1), psi0*(1))", err < 1e-6, eq1.r, simulated=trc.final_radii[0],
             source="herdkit.simulate(..., t_final=80) vs herdkit.equilibria(..., kappa=1.0)",
-            figures=["fig4"], reason=f"final distance in (r, psi) to the equilibrium: {err:.2e}.{note}",
+            figures=["fig2"], reason=f"final distance in (r, psi) to the equilibrium: {err:.2e}.{note}",
         ))
 
     from .roa import _ellipse
@@ -194,76 +197,77 @@ def paper_numbers(quality: str = "default") -> list[PaperNumber]:
     on_r1 = np.stack([np.cos(psi_grid), np.sin(psi_grid)], axis=-1)
     admitted = float(np.mean(ell.contains(on_r1)))
     out.append(_claim(
-        "fig4.R1_in_Omega0", "Section 3.2 (Estimation of Stable Region) on Fig 4 (label fig:singh22)",
+        "fig2.R1_in_Omega0", "Section 3.2 (Estimation of Stable Region) on Fig 2 (label fig:singh22)",
         "R(1) = {r = 1} is contained in the optimised ellipse Omega0(1)", "R(1) subset of Omega0(1)",
         ell.verified and admitted == 1.0, ell.area,
         source="herdkit.roa.lyapunov.leader_ellipse(HerdingParams(1, 2, 2, 1), 1.0); herdkit value: its area",
-        figures=["fig4"], errata="E13" if admitted < 1.0 else None,
+        figures=["fig2"], errata="E13" if admitted < 1.0 else None,
         reason=(f"herdkit's optimised, verified Omega0(1) has area {ell.area:.4f} and admits {admitted:.1%} of the starts "
                 "on r = 1; no quadratic Lyapunov ellipse contains R(1) (a scan of 291,600 ellipses, errata E13). "
                 "Every start on r = 1 converges in simulation all the same: the claim holds for the true region of "
                 "attraction, not for its ellipse estimate." if admitted < 1.0 else "R(1) lies in Omega0(1)."),
     ))
 
-    # ---- Figs 10-11: circle law, three evaders
+    # ---- Fig 11: circle law, three evaders
     pc2, pc1 = params(CIRCLE, 2.0), params(CIRCLE, 1.0)
     s2_w2 = {e.label: e for e in equilibria(pc2)}["r_s2"]
     s2_w1 = {e.label: e for e in equilibria(pc1)}["r_s2"]
     from ._common import CIRCLE_STARTS
 
     trc = simulate(pc1, CIRCLE_STARTS, 200.0, t_eval=np.linspace(0.0, 200.0, 201))
-    where = "Section 6.2 text on Figs 10-11 (caption: R = 2, omega = 2, k = 1)"
+    where = "Section 6.2 text on Fig 11(b) (label multiple_evader_simulation_transferred; caption: R = 2, omega = 2, k = 1)"
     for key, printed, v2, v1, sim in (
         ("r_s2", "0.2541", s2_w2.r, s2_w1.r, float(np.mean(trc.final_radii))),
         ("psi_s2", "1.4434", s2_w2.psi, s2_w1.psi, float(np.mean(trc.final_psi))),
     ):
         entry = _stated(
-            f"fig11.{key}", where, f"{key} at the caption's omega = 2", printed, v2, source="herdkit.equilibria(HerdingParams(k=1, omega=2, R=2, k1=0.0)), label r_s2",
-            figures=["fig10", "fig11"], errata="E2",
+            f"fig11b.{key}", where, f"{key} at the caption's omega = 2", printed, v2,
+            source="herdkit.equilibria(HerdingParams(k=1, omega=2, R=2, k1=0.0)), label r_s2",
+            figures=["fig11a", "fig11b"], errata="E2",
             reason_if_differs=(
                 f"at the caption's omega = 2 the stable equilibrium has {key} = {v2:.6f}; the printed {printed} is the "
-                f"omega = 1 value ({v1:.6f}, simulated {sim:.6f} by the three evaders of Figs 10-11 drawn at omega = 1), "
+                f"omega = 1 value ({v1:.6f}, simulated {sim:.6f} by the three evaders of Fig 11 drawn at omega = 1), "
                 "the parameters of the paper's ROA example: caption and numbers come from different runs (errata E2)."),
         )
         entry.simulated = sim
         out.append(entry)
-        out.append(_stated(f"fig11.{key}.omega1", where, f"{key} at omega = 1 (the value the text's numbers match)", printed, v1,
+        out.append(_stated(f"fig11b.{key}.omega1", where, f"{key} at omega = 1 (the value the text's numbers match)", printed, v1,
                            simulated=sim, source="herdkit.equilibria(HerdingParams(k=1, omega=1, R=2, k1=0.0))",
-                           figures=["fig10", "fig11"], reason_if_reproduced="reproduced at omega = 1, not at the caption's omega = 2 (errata E2).",
+                           figures=["fig11a", "fig11b"], reason_if_reproduced="reproduced at omega = 1, not at the caption's omega = 2 (errata E2).",
                            errata="E2"))
 
-    # ---- Section 5: cos psi sin^2 psi and the cubic
+    # ---- Section 5: cos psi sin^2 psi (Fig 4) and the cubic (Fig 5)
     cs = cos_sin2_values()
     bound = 2.0 / (3.0 * math.sqrt(3.0))
-    out.append(_formula("cos_sin2.max", "Section 5.1.1 (Fig label singh15) and Lemma 18", "max of cos psi sin^2 psi",
+    out.append(_formula("fig4.max", "Section 5.1.1 (Fig 4, label singh15) and Lemma 18", "max of cos psi sin^2 psi",
                         "2/(3 sqrt 3)", bound, cs["max"], source="bounded numerical maximisation on (0, pi/2)",
-                        figures=["cos_sin2"]))
+                        figures=["fig4"]))
     cv = cubic_values(2.0)
     R, q = 2.0, 0.5
-    out.append(_formula("cubic.argmin", "Lemma 19 proof (label special_Graph_of_cubic_equation)",
+    out.append(_formula("fig5.argmin", "Lemma 19 proof (Fig 5, label special_Graph_of_cubic_equation)",
                         "minimum of y = r^3 - R^2 r + k/omega at r = R/sqrt 3 (R = 2, omega = 2)", "R/sqrt 3",
                         R / math.sqrt(3.0), cv["argmin"], source="bounded numerical minimisation of cubic_residual",
-                        figures=["cubic"]))
-    out.append(_formula("cubic.argmax", "Lemma 19 proof", "maximum at r = -R/sqrt 3", "-R/sqrt 3", -R / math.sqrt(3.0),
-                        cv["argmax"], source="bounded numerical maximisation of cubic_residual", figures=["cubic"]))
-    out.append(_formula("cubic.min", "Lemma 19 proof", "y(R/sqrt 3) (R = 2, k = 1, omega = 2)", "-2R^3/(3 sqrt 3) + k/omega",
+                        figures=["fig5"]))
+    out.append(_formula("fig5.argmax", "Lemma 19 proof", "maximum at r = -R/sqrt 3", "-R/sqrt 3", -R / math.sqrt(3.0),
+                        cv["argmax"], source="bounded numerical maximisation of cubic_residual", figures=["fig5"]))
+    out.append(_formula("fig5.min", "Lemma 19 proof", "y(R/sqrt 3) (R = 2, k = 1, omega = 2)", "-2R^3/(3 sqrt 3) + k/omega",
                         -2 * R**3 / (3 * math.sqrt(3.0)) + q, cv["min"], source="cubic_residual at the numerical minimum",
-                        figures=["cubic"]))
+                        figures=["fig5"]))
     out.append(_formula(
-        "cubic.max", "Lemma 19 proof", "y(-R/sqrt 3) (R = 2, k = 1, omega = 2)", "4R^3/(3 sqrt 3) + k/omega",
-        4 * R**3 / (3 * math.sqrt(3.0)) + q, cv["max"], source="cubic_residual at the numerical maximum", figures=["cubic"],
+        "fig5.max", "Lemma 19 proof", "y(-R/sqrt 3) (R = 2, k = 1, omega = 2)", "4R^3/(3 sqrt 3) + k/omega",
+        4 * R**3 / (3 * math.sqrt(3.0)) + q, cv["max"], source="cubic_residual at the numerical maximum", figures=["fig5"],
         errata="E15",
         reason_if_differs=(
             "y(-R/sqrt 3) = -R^3/(3 sqrt 3) + R^3/sqrt 3 + k/omega = 2R^3/(3 sqrt 3) + k/omega "
             f"= {2 * R**3 / (3 * math.sqrt(3.0)) + q:.6f}; the printed 4R^3/(3 sqrt 3) is a slip. The conclusion "
-            "(y(-R/sqrt 3) > 0, a maximum) holds. Not yet in docs/errata.md."),
+            "(y(-R/sqrt 3) > 0, a maximum) holds (errata E15)."),
     ))
     roots = circle_roots_trigonometric(pc2)
     order = [R, roots[0], R / math.sqrt(3.0), roots[1], 0.0, roots[2]]
     out.append(_claim("lemma19.order", "Lemma 19 (label special_lem_threeroots)",
                       "R > r_s1 > R/sqrt 3 > r_s2 > 0 > r_s3 (R = 2, k = 1, omega = 2)", "R > r_s1 > R/sqrt 3 > r_s2 > 0 > r_s3",
                       all(a > b for a, b in zip(order, order[1:])), roots[1],
-                      source="herdkit.equilibria.circle_roots_trigonometric(HerdingParams(1, 2, 2, 0.0))", figures=["cubic"],
+                      source="herdkit.equilibria.circle_roots_trigonometric(HerdingParams(1, 2, 2, 0.0))", figures=["fig5"],
                       reason="roots " + ", ".join(f"{x:.6f}" for x in roots) + "."))
 
     # ---- Theorem 23: the circle-law Jacobian and its eigenvalues (R = 2, omega = 2, k = 1)
@@ -288,13 +292,21 @@ def paper_numbers(quality: str = "default") -> list[PaperNumber]:
 
     # ---- the example satisfies the paper's sufficient conditions
     cond = conditions(params(SPIRAL, 2.0), kappa)
-    out.append(_claim("conditions.spiral_example", "Section 3.2 (the example of Figs 3-9)",
+    out.append(_claim("conditions.spiral_example", "Section 3.2 (the example of Figs 2, 3 and 8-10)",
                       "2 k1^2 R^2 > 1 and kappa < ln(2 k1^2 R^2)/(2 k1) for R = 2, k1 = 1, kappa = 1",
                       "the example satisfies the conditions", cond["spiral_gain"].holds and cond["kappa_bound"].holds,
                       cond["kappa_bound"].bound, source="herdkit.conditions(HerdingParams(1, 2, 2, 1), kappa)",
-                      figures=["fig5", "fig8"],
+                      figures=["fig8a", "fig10a"],
                       reason=f"2 k1^2 R^2 = {cond['spiral_gain'].value:g} > 1; kappa = {kappa:.5f} < {cond['kappa_bound'].bound:.6f}."))
-    return out
+    return _in_paper_order(out)
+
+
+def _in_paper_order(entries: list[PaperNumber]) -> list[PaperNumber]:
+    """Entries of a figure (id ``figN...``) in the order of :data:`herdkit.paper.FIGURES`, then the others."""
+    from . import FIGURES
+
+    rank = {name: i for i, name in enumerate(FIGURES)}
+    return sorted(entries, key=lambda e: rank.get(e.id.split(".")[0], len(rank)))
 
 
 def numbers_document(entries: list[PaperNumber] | None = None, *, quality: str = "default") -> dict[str, Any]:

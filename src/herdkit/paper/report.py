@@ -12,20 +12,23 @@ import base64
 import html
 import json
 import re
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
 __all__ = ["errata_text", "write_report_md", "write_report_html", "markdown_to_html", "numbers_table_md"]
 
 
+ERRATA_RESOURCE = "errata.md"
+"""The errata: one file, a resource of the package :mod:`herdkit.paper`."""
+
+NUMBERING = ("Figures and results are numbered as in the arXiv version of the paper (LaTeX counters of the "
+             "source; sub-figures (a), (b)); each figure gives its LaTeX label.")
+
+
 def errata_text() -> str:
-    """``docs/errata.md``: from the source tree when herdkit runs from a checkout, else the copy
-    the wheel carries (``pyproject.toml`` force-includes it as ``herdkit/paper/errata.md``)."""
-    here = Path(__file__).resolve().parent
-    checkout = here.parents[2] / "docs" / "errata.md"  # src/herdkit/paper -> repo root
-    if checkout.is_file():
-        return checkout.read_text(encoding="utf-8")
-    return (here / "errata.md").read_text(encoding="utf-8")
+    """The errata (``herdkit/paper/errata.md``), read as a package resource."""
+    return resources.files(__package__).joinpath(ERRATA_RESOURCE).read_text(encoding="utf-8")
 
 
 def _fmt(v: Any) -> str:
@@ -73,8 +76,7 @@ def _demote(md: str, levels: int = 1) -> str:
 def _report_md(ctx: dict) -> str:
     out = ["# herdkit reproduces Singh & Chakraborty, *Planar Herding of Multiple Evaders with a Single Herder*", ""]
     out.append(f"Made by `{ctx['command']}` with herdkit {ctx['version']} (quality `{ctx['quality']}`) in "
-               f"{ctx['seconds']:.0f} s. Figures are numbered as issue 6 numbers them; each section gives the "
-               "figure's LaTeX label in the paper's source.")
+               f"{ctx['seconds']:.0f} s. {NUMBERING}")
     c = ctx["numbers"]["counts"]
     out += ["", f"**Numbers:** {c['reproduced']} reproduced, {c['differs']} differ (details and reasons below; "
             "`numbers.json` has every field).", ""]
@@ -103,7 +105,7 @@ def _report_md(ctx: dict) -> str:
         for note in f["notes"]:
             out += [f"- {note}"]
         out.append("")
-    out += ["## Errata (docs/errata.md)", "", _demote(ctx["errata"], 2)]
+    out += ["## Errata", "", _demote(ctx["errata"], 2)]
     return "\n".join(out) + "\n"
 
 
@@ -245,7 +247,7 @@ def write_report_html(path: Path, ctx: dict, root: Path) -> None:
         f"<style>{_CSS}</style>", f"<script>{_SCRIPT}</script>", "</head><body>",
         "<h1>herdkit reproduces <em>Planar Herding of Multiple Evaders with a Single Herder</em></h1>",
         f"<p>Made by <code>{e(ctx['command'])}</code> with herdkit {e(ctx['version'])} (quality <code>{e(ctx['quality'])}</code>) "
-        f"in {ctx['seconds']:.0f} s. Figures are numbered as issue 6 numbers them; each gives its LaTeX label.</p>",
+        f"in {ctx['seconds']:.0f} s. {e(NUMBERING)}</p>",
         f"<p><strong>Numbers:</strong> {c['reproduced']} reproduced, {c['differs']} differ.</p>",
         "<h2>The paper's numbers</h2>", _numbers_table_html(ctx["numbers"]["numbers"]), "<h2>Figures</h2>",
     ]
@@ -268,7 +270,7 @@ def write_report_html(path: Path, ctx: dict, root: Path) -> None:
         if f["notes"]:
             parts.append("<ul>" + "".join(f"<li>{e(n)}</li>" for n in f["notes"]) + "</ul>")
         parts.append("</section>")
-    parts += ["<section class=\"errata\"><h2>Errata (docs/errata.md)</h2>", markdown_to_html(_demote(ctx["errata"], 1)),
+    parts += ["<section class=\"errata\"><h2>Errata</h2>", markdown_to_html(_demote(ctx["errata"], 1)),
               "</section>", f"<script type=\"application/json\" id=\"numbers\">{json.dumps(ctx['numbers']['counts'])}</script>",
               "</body></html>"]
     path.write_text("\n".join(parts) + "\n", encoding="utf-8")

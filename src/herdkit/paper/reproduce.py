@@ -36,7 +36,7 @@ class ReproduceResult:
 
 
 def parse_only(only: str | Iterable[str] | None) -> list[str]:
-    """Figure names from ``"fig5,fig8"`` or a list; every name must be one of :data:`FIGURES`."""
+    """Figure names from ``"fig8a,fig10a"`` or a list; every name must be one of :data:`FIGURES`."""
     if only is None:
         return list(FIGURES)
     names = [n.strip() for n in (only.split(",") if isinstance(only, str) else only)]
@@ -67,17 +67,17 @@ def check_output_dir(out: str | os.PathLike, *, force: bool) -> Path:
     return out
 
 
-def _animate_fig8(root: Path, quality) -> None:
-    """The two-evader run of Figs 8-9 as a GIF in the inertial frame (evaders with trails, limit circles)."""
+def _animate_fig10a(root: Path, quality) -> None:
+    """The two-evader run of Fig 10 as a GIF in the inertial frame (evaders with trails, limit circles)."""
     from ._common import FOLLOWER_START, LEADER_START
     from .spiral import spiral_run
 
     traj, _ = spiral_run(2.0, [LEADER_START, FOLLOWER_START], quality=quality, t_final=20.0)
     n_frames = {"quick": 30, "default": 80, "full": 160}[quality.name]
-    traj.animate(root / "animations" / "fig8.gif", frame="xy", frames=n_frames, fps=12, dpi=80, figsize=(5.0, 5.0))
+    traj.animate(root / "animations" / "fig10a.gif", frame="xy", frames=n_frames, fps=12, dpi=80, figsize=(5.0, 5.0))
 
 
-ANIMATED = {"fig8": _animate_fig8}
+ANIMATED = {"fig10a": _animate_fig10a}
 """Figures that also get an animation of their run (written beside the figures, shown in the report)."""
 
 

@@ -1,6 +1,6 @@
-"""Region-of-attraction figures: Fig 3 (S^i, brute force), Fig 4 (Ω0(κ), Ŝ, brute-force S)
-and Fig 12 (rotated Ω_s(θ), PI-ROA), from :func:`herdkit.basin` and issue 5's
-:mod:`herdkit.roa.lyapunov` / :mod:`herdkit.roa.manifold`.
+"""Region-of-attraction figures: Fig 2 (Ω0(κ), Ŝ, brute-force S), Fig 3 (S^i, brute force)
+and Fig 7 (rotated Ω_s(θ), PI-ROA), from :func:`herdkit.basin`,
+:mod:`herdkit.roa.lyapunov` and :mod:`herdkit.roa.manifold`.
 """
 
 from __future__ import annotations
@@ -16,10 +16,10 @@ from ..roa.basin import basin
 from ..simulate import simulate
 from ._common import CIRCLE, SPIRAL, params, quality_of
 
-__all__ = ["fig3", "fig4", "fig12", "omega_s", "FIG3_OMEGA"]
+__all__ = ["fig2", "fig3", "fig7", "omega_s", "FIG3_OMEGA"]
 
 FIG3_OMEGA = 2.0
-"""The caption of Fig 3 gives no ω; the section's example (and Fig 4's caption) uses ω = 2."""
+"""The caption of Fig 3 gives no ω; the section's example (and Fig 2's caption) uses ω = 2."""
 
 
 def _fig3(ax=None, *, quality="default", progress=None):
@@ -32,7 +32,7 @@ def _fig3(ax=None, *, quality="default", progress=None):
     basin_handles = [h for h in ax.get_legend().legend_handles if type(h).__name__ == "Rectangle"]
     eq = equilibria(p, kappa=kappa)[0]
     # The leader (red) and one follower started inside S^i (purple): the basin cell
-    # nearest to the paper's follower of Fig 8, (-0.3535, 0.3535).
+    # nearest to the paper's follower of Fig 10, (-0.3535, 0.3535).
     X, Y = np.meshgrid(res.x, res.y)
     inside = res.in_basin
     target = np.array([-0.3535, 0.3535])
@@ -69,14 +69,14 @@ def _fig3(ax=None, *, quality="default", progress=None):
 
 
 def fig3(ax=None, *, quality="default"):
-    """Brute-force S^i(κ = 1, ψ0(0) = 0) in the (u, v) frame (paper label ``fig:singh34``):
+    """Fig 3: brute-force S^i(κ = 1, ψ0(0) = 0) in the (u, v) frame (paper label ``fig:singh34``):
     the follower basin of the common equilibrium from :func:`herdkit.basin`, the pursuer's
     start (R, 0), the leader's and one follower's trajectories, the pursuer limit circle R*.
     ω = 2 (the caption gives none). Returns the Matplotlib figure."""
     return _fig3(ax, quality=quality)[0]
 
 
-# --------------------------------------------------------------------------- Lyapunov estimates (issue 5)
+# --------------------------------------------------------------------------- Lyapunov estimates
 
 _ELLIPSE_OPTIONS = {
     # Coarser constraint and interior grids; verification keeps the library's minimum of 10^4 boundary points.
@@ -107,7 +107,7 @@ def _closed(points):
     return np.vstack([points, points[:1]])
 
 
-def _fig4(ax=None, *, quality="default"):
+def _fig2(ax=None, *, quality="default"):
     from ..roa.lyapunov import kappa_upper_bound
 
     q = quality_of(quality)
@@ -168,16 +168,16 @@ def _fig4(ax=None, *, quality="default"):
     return fig, values
 
 
-def fig4(ax=None, *, quality="default"):
-    """Estimation of S for the farthest evader (paper label ``fig:singh22``): the optimised
-    Lyapunov ellipse Ω0(1), the circle R(1), the union Ŝ of certified starts over the
-    κ-sweep (issue 5's :func:`herdkit.roa.lyapunov.kappa_sweep`) and the brute-force S
+def fig2(ax=None, *, quality="default"):
+    """Fig 2: estimation of S for the farthest evader (paper label ``fig:singh22``): the
+    optimised Lyapunov ellipse Ω0(1), the circle R(1), the union Ŝ of certified starts over
+    the κ-sweep (:func:`herdkit.roa.lyapunov.kappa_sweep`) and the brute-force S
     (:func:`herdkit.basin`, case ``farthest``), with the caption's two trajectories.
     Returns the Matplotlib figure."""
-    return _fig4(ax, quality=quality)[0]
+    return _fig2(ax, quality=quality)[0]
 
 
-def _fig12(ax=None, *, quality="default", omega: float = 1.0):
+def _fig7(ax=None, *, quality="default", omega: float = 1.0):
     from ..roa.lyapunov import pi_roa_radius, rotated
     from ..roa.manifold import circle_basin_boundary
 
@@ -232,12 +232,13 @@ def _fig12(ax=None, *, quality="default", omega: float = 1.0):
     return fig, values
 
 
-def fig12(ax=None, *, quality="default", omega: float = 1.0):
-    """Circle-law ROA in the xy frame (paper label ``ROA_interseaction``): (a) the optimised
-    ellipse Ω_s rotated by θ, (b) the intersection over θ, the PI-ROA disc, with the exact
-    PI-ROA of the stable manifold for comparison. R = 2, k = 1, ω = 1 as in Section 5.4.
+def fig7(ax=None, *, quality="default", omega: float = 1.0):
+    """Fig 7: circle-law ROA in the xy frame (paper label ``ROA_interseaction``): (a) the
+    optimised ellipse Ω_s rotated by θ (``ROA1_ROA2``), (b) the intersection over θ, the
+    PI-ROA disc (``ROA_intersection_2``), with the exact PI-ROA of the stable manifold for
+    comparison. R = 2, k = 1, ω = 1 as in Section 5.4.
     ``ax``: None or a pair of axes. Returns the Matplotlib figure."""
-    return _fig12(ax, quality=quality, omega=omega)[0]
+    return _fig7(ax, quality=quality, omega=omega)[0]
 
 
 def omega_s(omega: float = 1.0, quality="default"):

@@ -1,7 +1,7 @@
-"""Figures of the spiral law's simulations (Figs 5-9): one and two evaders, xy and (r, ψ) frames.
+"""Figures of the spiral law's simulations (Figs 8-10): one and two evaders, xy and (r, ψ) frames.
 
 R = 2, k = 1, k1 = 1; evader 0 starts at (0.7071, 0.7071) (κ = 1 as the paper says;
-0.99999 as printed), the second evader of Figs 8-9 at (−0.3535, 0.3535). Limit
+0.99999 as printed), the second evader of Fig 10 at (−0.3535, 0.3535). Limit
 circles and equilibria come from :func:`herdkit.equilibria` at the run's own κ; the
 trajectories from :func:`herdkit.simulate`.
 """
@@ -15,7 +15,7 @@ from ..plotting import draw_circle, draw_point, new_axes, plot_trajectory
 from ..simulate import simulate
 from ._common import FOLLOWER_START, LEADER_START, SPIRAL, params, quality_of
 
-__all__ = ["fig5", "fig6", "fig7", "fig8", "fig9", "spiral_run"]
+__all__ = ["fig8a", "fig8b", "fig9", "fig10a", "fig10b", "spiral_run"]
 
 T_FINAL = 40.0
 """Length of the drawn runs: every run has settled (to < 1e-6) well before."""
@@ -82,26 +82,26 @@ def _fig_single_xy(omega: float, ax=None, *, quality="default"):
     return fig, _values(eq, traj, _settled(p, [LEADER_START]))
 
 
-def _fig5(ax=None, *, quality="default"):
+def _fig8a(ax=None, *, quality="default"):
     return _fig_single_xy(2.0, ax, quality=quality)
 
 
-def _fig6(ax=None, *, quality="default"):
+def _fig8b(ax=None, *, quality="default"):
     return _fig_single_xy(5.0, ax, quality=quality)
 
 
-def fig5(ax=None, *, quality="default"):
-    """One evader in the xy frame, ω = 2 (paper label ``singh8``): the evader spirals onto the
-    limit cycle r* while the pursuer converges to R*. Returns the Matplotlib figure."""
-    return _fig5(ax, quality=quality)[0]
+def fig8a(ax=None, *, quality="default"):
+    """Fig 8(a): one evader in the xy frame, ω = 2 (paper label ``singh8``): the evader spirals
+    onto the limit cycle r* while the pursuer converges to R*. Returns the Matplotlib figure."""
+    return _fig8a(ax, quality=quality)[0]
 
 
-def fig6(ax=None, *, quality="default"):
-    """As :func:`fig5` with ω = 5 (paper label ``singh9``). Returns the Matplotlib figure."""
-    return _fig6(ax, quality=quality)[0]
+def fig8b(ax=None, *, quality="default"):
+    """Fig 8(b): as :func:`fig8a` with ω = 5 (paper label ``singh9``). Returns the Matplotlib figure."""
+    return _fig8b(ax, quality=quality)[0]
 
 
-def _fig7(ax=None, *, quality="default"):
+def _fig9(ax=None, *, quality="default"):
     if ax is None:
         from matplotlib.figure import Figure
 
@@ -111,32 +111,33 @@ def _fig7(ax=None, *, quality="default"):
         axes = list(ax)
         fig = axes[0].figure
     values = {}
-    for a, omega in zip(axes, (2.0, 5.0)):
+    for a, omega, panel in zip(axes, (2.0, 5.0), "ab"):
         traj, eq = spiral_run(omega, [LEADER_START], quality=quality)
         plot_trajectory(traj, "uv", a)
         prefix = f"omega={omega:g}:"
         _overlay_uv(a, eq, prefix=prefix)
-        a.set_title(f"(r, ψ) frame drawn as (u, v): ω = {omega:g}, r* = {eq.r:.4f}")
+        a.set_title(f"({panel}) (r, ψ) frame drawn as (u, v): ω = {omega:g}, r* = {eq.r:.4f}")
         _legend_outside(a)
         for key, v in _values(eq, traj, _settled(traj.params, [LEADER_START])).items():
             values[f"{key}(omega={omega:g})"] = v
     return fig, values
 
 
-def fig7(ax=None, *, quality="default"):
-    """The runs of Figs 5-6 in the rotating frame (paper labels ``singh10``, ``singh11``):
-    the evader converges to the equilibrium (r*, ψ*), the pursuer to (R*, 0).
+def fig9(ax=None, *, quality="default"):
+    """Fig 9: the runs of Fig 8 in the rotating frame, (a) ω = 2 and (b) ω = 5 (paper label
+    ``single_pursuer_simulation_transferred``, sub-figures ``singh10``, ``singh11``): the
+    evader converges to the equilibrium (r*, ψ*), the pursuer to (R*, 0).
 
     ``ax``: None (a new two-panel figure) or a pair of axes. Returns the Matplotlib figure.
     """
-    return _fig7(ax, quality=quality)[0]
+    return _fig9(ax, quality=quality)[0]
 
 
 def _two(quality):
     return spiral_run(2.0, [LEADER_START, FOLLOWER_START], quality=quality)
 
 
-def _fig8(ax=None, *, quality="default"):
+def _fig10a(ax=None, *, quality="default"):
     traj, eq = _two(quality)
     fig, ax = new_axes(ax)
     plot_trajectory(traj, "xy", ax)
@@ -147,7 +148,7 @@ def _fig8(ax=None, *, quality="default"):
     return fig, _values(eq, traj, _settled(p, [LEADER_START, FOLLOWER_START]))
 
 
-def _fig9(ax=None, *, quality="default"):
+def _fig10b(ax=None, *, quality="default"):
     traj, eq = _two(quality)
     fig, ax = new_axes(ax, figsize=(9.0, 4.5))
     plot_trajectory(traj, "uv", ax)
@@ -166,14 +167,14 @@ def _fig9(ax=None, *, quality="default"):
     return fig, values
 
 
-def fig8(ax=None, *, quality="default"):
-    """Two evaders in the xy frame, ω = 2 (paper label ``singh12``): both converge onto the
-    limit cycle L of radius r*. Returns the Matplotlib figure."""
-    return _fig8(ax, quality=quality)[0]
+def fig10a(ax=None, *, quality="default"):
+    """Fig 10(a): two evaders in the xy frame, ω = 2 (paper label ``singh12``): both converge
+    onto the limit cycle L of radius r*. Returns the Matplotlib figure."""
+    return _fig10a(ax, quality=quality)[0]
 
 
-def fig9(ax=None, *, quality="default"):
-    """The run of Fig 8 in the rotating frame (paper label ``singh13``): both evaders
-    converge to the common equilibrium (r*, ψ*); the followers' second equilibrium, a
-    saddle (errata E8), is marked too. Returns the Matplotlib figure."""
-    return _fig9(ax, quality=quality)[0]
+def fig10b(ax=None, *, quality="default"):
+    """Fig 10(b): the run of Fig 10(a) in the rotating frame (paper label ``singh13``): both
+    evaders converge to the common equilibrium (r*, ψ*); the followers' second equilibrium,
+    a saddle (errata E8), is marked too. Returns the Matplotlib figure."""
+    return _fig10b(ax, quality=quality)[0]

@@ -1,4 +1,4 @@
-"""Figures of the circle law's theory (Section 5): cos psi sin^2 psi, the cubic, and the limit cycles.
+"""Figs 4-6, the circle law's theory (Section 5): cos psi sin^2 psi, the cubic, and the limit cycles.
 
 Every line and point drawn is computed by the library (:mod:`herdkit.equilibria`)
 or numerically here (extrema by bounded minimisation), never typed in.
@@ -15,7 +15,7 @@ from ..equilibria import CIRCLE_EXISTENCE_BOUND, circle_roots_trigonometric, cub
 from ..plotting import draw_circle, draw_point, new_axes
 from ._common import CIRCLE, params
 
-__all__ = ["fig_cos_sin2", "fig_cubic", "fig_singh17", "cos_sin2_values", "cubic_values"]
+__all__ = ["fig4", "fig5", "fig6", "cos_sin2_values", "cubic_values"]
 
 
 def _max_on(f, lo: float, hi: float) -> tuple[float, float]:
@@ -45,7 +45,7 @@ def cos_sin2_values(omegas=(1.0, 2.0)) -> dict:
     return out
 
 
-def _fig_cos_sin2(ax=None, *, omegas=(1.0, 2.0), quality="default"):
+def _fig4(ax=None, *, omegas=(1.0, 2.0), quality="default"):
     data = cos_sin2_values(omegas)
     fig, ax = new_axes(ax, figsize=(6.5, 4.5))
     psi = np.linspace(-math.pi, math.pi, 2001)
@@ -80,13 +80,14 @@ def _fig_cos_sin2(ax=None, *, omegas=(1.0, 2.0), quality="default"):
     return fig, values
 
 
-def fig_cos_sin2(ax=None, *, omegas=(1.0, 2.0), quality="default"):
-    """Graph of y = cos ψ sin² ψ with the bound ±2/(3√3) and the lines y = k/(ωR³) (paper label ``singh15``).
+def fig4(ax=None, *, omegas=(1.0, 2.0), quality="default"):
+    """Fig 4: graph of y = cos ψ sin² ψ with the bound ±2/(3√3) and the lines y = k/(ωR³) (paper label
+    ``singh15``).
 
     The equilibria's ψ (from :func:`herdkit.equilibria`) are marked where the lines cut the curve.
     Returns the Matplotlib figure.
     """
-    return _fig_cos_sin2(ax, omegas=omegas, quality=quality)[0]
+    return _fig4(ax, omegas=omegas, quality=quality)[0]
 
 
 def cubic_values(omega: float = 2.0) -> dict:
@@ -106,7 +107,7 @@ def cubic_values(omega: float = 2.0) -> dict:
     }
 
 
-def _fig_cubic(ax=None, *, omega: float = 2.0, quality="default"):
+def _fig5(ax=None, *, omega: float = 2.0, quality="default"):
     data = cubic_values(omega)
     p = data["params"]
     fig, ax = new_axes(ax, figsize=(6.5, 4.5))
@@ -132,14 +133,14 @@ def _fig_cubic(ax=None, *, omega: float = 2.0, quality="default"):
     return fig, values
 
 
-def fig_cubic(ax=None, *, omega: float = 2.0, quality="default"):
-    """Graph of y = r³ − R²r + k/ω with its three roots and its extrema (paper label
+def fig5(ax=None, *, omega: float = 2.0, quality="default"):
+    """Fig 5: graph of y = r³ − R²r + k/ω with its three roots and its extrema (paper label
     ``special_Graph_of_cubic_equation``); R = 2, k = 1. Extrema found numerically (they
     sit at ±R/√3). Returns the Matplotlib figure."""
-    return _fig_cubic(ax, omega=omega, quality=quality)[0]
+    return _fig5(ax, omega=omega, quality=quality)[0]
 
 
-def _fig_singh17(ax=None, *, omega: float = 1.0, quality="default"):
+def _fig6(ax=None, *, omega: float = 1.0, quality="default"):
     p = params(CIRCLE, omega)
     eqs = {e.label: e for e in equilibria(p)}
     fig, ax = new_axes(ax)
@@ -168,12 +169,12 @@ def _fig_singh17(ax=None, *, omega: float = 1.0, quality="default"):
     return fig, values
 
 
-def fig_singh17(ax=None, *, omega: float = 1.0, quality="default"):
-    """Circle law in the (u, v) frame: pursuer circle (green), unstable limit cycle r_s1
-    (red), stable limit cycle r_s2 (blue) and the two equilibria (paper label ``singh17``).
+def fig6(ax=None, *, omega: float = 1.0, quality="default"):
+    """Fig 6: the circle law in the (u, v) frame: pursuer circle (green), unstable limit cycle
+    r_s1 (red), stable limit cycle r_s2 (blue) and the two equilibria (paper label ``singh17``).
 
     R = 2, k = 1 and, since the caption gives no ω, ω = 1 (the paper's ROA example of
-    Section 5.4). Dotted: the optimised, verified Lyapunov ellipse Ω_s of issue 5.
-    Returns the Matplotlib figure.
+    Section 5.4). Dotted: the optimised, verified Lyapunov ellipse Ω_s
+    (:func:`herdkit.roa.lyapunov.leader_ellipse`). Returns the Matplotlib figure.
     """
-    return _fig_singh17(ax, omega=omega, quality=quality)[0]
+    return _fig6(ax, omega=omega, quality=quality)[0]
