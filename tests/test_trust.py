@@ -180,7 +180,7 @@ def test_defaults_are_the_paper_example_everywhere():
     d = hk.design_omega(hk.HerdingParams(k1=0.0), 0.1)
     assert d.params.omega == pytest.approx(2.50627, rel=1e-5) and d.params.R == 2.0
     sweep = hk.parameter_sweep(hk.HerdingParams(), omega="2,5")
-    assert sweep.columns["r_star"].round(4).tolist() == [0.4458, 0.2434]  # Figs 5-6 captions
+    assert sweep.columns["r_star"].round(4).tolist() == [0.4458, 0.2434]  # Fig 8 caption, (a) and (b)
 
 
 def test_simulate_and_simulate_flock_take_the_same_arguments():

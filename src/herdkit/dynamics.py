@@ -14,9 +14,9 @@ Two kernels below carry all the physics and use only scalar arithmetic, so they
 work on NumPy arrays here and compile unchanged under Numba in the fast engine:
 
 * :func:`pursuer_radius_kernel` — R e^{k1 (r0 − κ)};
-* :func:`uv_velocity_kernel` — the rotating-frame velocity (eq. (7)).
+* :func:`uv_velocity_kernel` — the rotating-frame velocity (eq. (6)).
 
-Every other right-hand side (inertial xy, eq. (4); polar (r, ψ), eq. (6)) is built
+Every other right-hand side (inertial xy, eq. (4); polar (r, ψ), eq. (5)) is built
 from them by exact frame changes, so the frames cannot drift apart.
 """
 
@@ -48,7 +48,7 @@ def pursuer_radius_kernel(r0, R, k1, kappa):
 
 
 def uv_velocity_kernel(u, v, rp, k, omega):
-    """Velocity of an evader at (u, v) in the rotating frame, pursuer at (rp, 0) (eq. (7)).
+    """Velocity of an evader at (u, v) in the rotating frame, pursuer at (rp, 0) (eq. (6)).
 
     u̇ = k (u − rp) / h + ω v,   v̇ = k v / h − ω u,   h = ((u − rp)² + v²)^{3/2}.
     """
@@ -105,7 +105,7 @@ def rhs_xy(t: float, xy: ArrayLike, params: HerdingParams, kappa: float, leader:
 
 
 def rhs_rpsi(rpsi: ArrayLike, params: HerdingParams, kappa: float, leader: int = 0) -> Array:
-    """Polar rotating-frame right-hand side (ṙ, ψ̇) for points (r, ψ) (eq. (6)).
+    """Polar rotating-frame right-hand side (ṙ, ψ̇) for points (r, ψ) (eq. (5)).
 
     Computed from :func:`rhs_uv` by the chain rule ṙ = (u u̇ + v v̇)/r,
     ψ̇ = (u v̇ − v u̇)/r²; undefined at r = 0.

@@ -440,13 +440,13 @@ def spiral_roots(params: HerdingParams, kappa: float | None = None) -> list[tupl
     while g(lo) <= 0.0:  # g → +∞ as r → 0+
         lo /= 2.0
         if lo < 1e-280:
-            raise ValueError("the smallest root of eq. (10) is below 1e-280; rescale k, omega and R.")
+            raise ValueError("the smallest root of eq. (9) is below 1e-280; rescale k, omega and R.")
     hi = 2.0 * max([*crit, R, q ** (1.0 / 3.0), 1.0])
     if k1 > 0.0:
         while g(hi) >= 0.0:  # g → −∞ as r → ∞ when k1 > 0
             hi *= 2.0
             if hi > 1e280:
-                raise ValueError("the largest root of eq. (10) is above 1e280; rescale k, omega and R or increase k1.")
+                raise ValueError("the largest root of eq. (9) is above 1e280; rescale k, omega and R or increase k1.")
     nodes = [lo, *crit, hi]
     values = [g(x) for x in nodes]
     roots: list[tuple[float, int]] = []
@@ -507,7 +507,7 @@ def equilibrium_report(params: HerdingParams, kappa: float | None = None) -> Equ
         eqs.append(Equilibrium.from_radius(r, pursuer_radius, k_over_omega=params.k / params.omega, multiplicity=mult))
     # f(0) = k/ω > 0 and f → −∞, so the spiral law always has a root; keep the
     # reason field honest anyway.
-    reason = "" if eqs else "No positive root of eq. (10) was found."
+    reason = "" if eqs else "No positive root of eq. (9) was found."
     return EquilibriumReport(params, kappa, tuple(eqs), conditions(params, kappa), reason)
 
 

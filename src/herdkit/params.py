@@ -43,7 +43,7 @@ __all__ = [
 ]
 
 PAPER_EXAMPLE: dict[str, float] = {"k": 1.0, "omega": 2.0, "R": 2.0, "k1": 1.0}
-"""The paper's worked example (its Figs 3–9): the defaults of :class:`HerdingParams` and of every command."""
+"""The paper's worked example (its Figs 2, 3, 8(a), 9(a) and 10): the defaults of :class:`HerdingParams` and of every command."""
 
 MAX_GAIN_LENGTH = 2.0**32
 """Largest k1·r (a length r, such as κ or a start radius) of the spiral law. The pursuer radius

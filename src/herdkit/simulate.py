@@ -134,7 +134,7 @@ def simulate(
         cannot resolve the pursuer's angle).
     frame : {"uv", "xy"}
         Frame the equations are integrated in: the time-invariant rotating frame
-        (eq. (7), default) or the inertial frame (eq. (4)). Results are always
+        (eq. (6), default) or the inertial frame (eq. (4)). Results are always
         stored in xy; :meth:`Trajectory.positions` converts.
     t_eval : array_like, optional
         Increasing output times in [0, t_final]; default 1001 uniform samples.

@@ -1,4 +1,4 @@
-"""``herdkit basin``: a brute-force basin map on an N×N grid (paper Figs 3-4)."""
+"""``herdkit basin``: a brute-force basin map on an N×N grid (paper Figs 2–3)."""
 
 from __future__ import annotations
 

@@ -24,7 +24,7 @@ def register(sub) -> None:
             "Estimate the region of attraction of the stable equilibrium: 'lyapunov' optimises a verified "
             "quadratic Lyapunov ellipse (the paper's Problem 4); 'manifold' traces the exact boundary (the "
             "saddle's stable manifold); 'grid' labels a brute-force grid with the compiled engine. "
-            "The law's defaults are the paper's worked example (the spiral law, kappa = 1); the paper's Fig 12 "
+            "The law's defaults are the paper's worked example (the spiral law, kappa = 1); the paper's Fig 7 "
             "example is the circle law: --k1 0 --omega 1."
         ),
     )
@@ -33,7 +33,7 @@ def register(sub) -> None:
     p.add_argument("--kappa", type=positive_real, default=None,
                    help=f"spiral law: the farthest evader's initial radius kappa (default {DEFAULT_KAPPA:g})")
     p.add_argument("--sweep", type=positive_int, default=None, metavar="N",
-                   help="spiral law, lyapunov: sweep N values of kappa in (0, c], c = ln(2 k1^2 R^2)/(2 k1) (Fig 4)")
+                   help="spiral law, lyapunov: sweep N values of kappa in (0, c], c = ln(2 k1^2 R^2)/(2 k1) (Fig 2)")
     p.add_argument("--grid", type=positive_int, default=200, metavar="N",
                    help="grid method (and --compare): N x N cells (default 200); spiral law: the brute-force S over [-c, c]^2")
     p.add_argument("--t-final", type=positive_real, default=200.0, help="grid method: longest integration (default 200)")
@@ -120,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
         case = "circle" if not spiral else "farthest"
         extent = None
         if spiral:
-            # the brute-force S of paper Fig 4: each grid point is the farthest evader, kappa = its radius
+            # the brute-force S of paper Fig 2: each grid point is the farthest evader, kappa = its radius
             half = lyap.kappa_upper_bound(params) if 2 * params.k1**2 * params.R**2 > 1 else params.R
             extent = (-half, half, -half, half)
         result = basin(params, case, grid=args.grid, t_final=args.t_final, extent=extent)

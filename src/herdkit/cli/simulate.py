@@ -14,7 +14,7 @@ from .._io import check_writable
 from ..simulate import DEFAULT_MAX_STEPS, DEFAULT_SAMPLES, check_simulation_size, simulate
 from ._common import add_law_arguments, emit_json, params_from_args, point, positive_int, positive_real
 
-# The paper's Figs 8-9: two evaders under the spiral law.
+# The paper's Fig 10: two evaders under the spiral law.
 PAPER_FLOCK = [(0.7071, 0.7071), (-0.3535, 0.3535)]
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
 
@@ -25,7 +25,7 @@ def register(sub) -> None:
         help="simulate a flock under the spiral or circle law",
         description=(
             "Simulate evaders herded by one pursuer with SciPy's solve_ivp (the reference path). "
-            "Without evader options, runs the paper's two-evader example (Figs 8-9). "
+            "Without evader options, runs the paper's two-evader example (Fig 10). "
             "Exit status: 0 when the run reached t_final or ended in a collision or escape (the status says which), "
             "1 when the integrator failed or the step budget --max-steps ran out, 2 for bad input."
         ),

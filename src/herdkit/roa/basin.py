@@ -1,4 +1,4 @@
-"""Brute-force basin maps on an N×N grid of initial conditions (the paper's Figs 3-4).
+"""Brute-force basin maps on an N×N grid of initial conditions (the paper's Figs 2–3).
 
 Three cases, all in the (u, v) frame at t = 0 (which is the xy frame at t = 0):
 
@@ -9,7 +9,7 @@ Three cases, all in the (u, v) frame at t = 0 (which is the xy frame at t = 0):
     as followers of the given leader, as in the figure.
 ``farthest``
     the actual S of evader 0: every grid point is the leader with κ equal to its
-    own radius (brute-force region of Fig 4). Each trajectory certifies its own
+    own radius (brute-force region of Fig 2). Each trajectory certifies its own
     equilibrium (it depends on κ); label 0 is "reached the stable equilibrium set R_E".
 ``circle``
     one evader under the circle law (k1 = 0): the basin of (r_s2, ψ_s2).

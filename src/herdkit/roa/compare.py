@@ -70,7 +70,7 @@ def compare_leader(params, kappa: float, **ellipse_options) -> dict[str, Any]:
 
 
 def compare_sweep(params, sweep, *, grid: int = 200, t_final: float = 100.0, workers: int | None = None) -> dict[str, Any]:
-    """Spiral law: the κ-sweep's union Ŝ of certified starts vs the brute-force S (paper Fig 4).
+    """Spiral law: the κ-sweep's union Ŝ of certified starts vs the brute-force S (paper Fig 2).
 
     S is computed over [−c, c]² with each grid point the farthest evader (κ = its own
     radius) and restricted to the disc r ≤ c, the range the sweep covers.

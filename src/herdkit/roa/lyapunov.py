@@ -4,7 +4,7 @@ For a planar system ẋ = f(x) with an asymptotically stable equilibrium x*, fin
 A = Aᵀ > 0 maximising the area π / √det A of the ellipse
 E = {w : wᵀ A w ≤ 1}, w = x − x*, subject to
 
-    V̇(w) = 2 wᵀ A f(x* + w) < 0   on ∂E                     (paper eq. (14))
+    V̇(w) = 2 wᵀ A f(x* + w) < 0   on ∂E                     (the paper's Problem 4, condition ``eq:lyapunoc_check``)
 
 (after Davison & Kurak 1971; the paper used MATLAB's fmincon). Here:
 
@@ -361,7 +361,7 @@ def optimise_ellipse(
 
 # --------------------------------------------------------------------------- herding systems
 def leader_field(params, kappa: float | None = None) -> VectorField:
-    """The farthest evader's rotating-frame field (paper eq. (7) for i = 0) as f(points (m, 2)).
+    """The farthest evader's rotating-frame field (paper eq. (6) for i = 0) as f(points (m, 2)).
 
     Under the circle law (k1 = 0) this is every evader's field and κ is not used.
     """
@@ -477,7 +477,7 @@ def rotated(ellipse: LyapunovEllipse, theta: float) -> LyapunovEllipse:
 
 @dataclass(frozen=True)
 class KappaSweep:
-    """Paper Fig 4: Ω0(κ) on a grid of κ in [0, c], c = ln(2k1²R²)/(2k1), and Ŝ = ∪ R(κ).
+    """Paper Fig 2: Ω0(κ) on a grid of κ in [0, c], c = ln(2k1²R²)/(2k1), and Ŝ = ∪ R(κ).
 
     Attributes
     ----------
@@ -529,7 +529,7 @@ def kappa_upper_bound(params) -> float:
 
 @refuse_overflow
 def kappa_sweep(params, n: int = 16, *, kappas: ArrayLike | None = None, n_angles: int = 720, **options) -> KappaSweep:
-    """Ω0(κ) for κ on a grid in (0, c] (paper Fig 4) and the union Ŝ of the admitted starts.
+    """Ω0(κ) for κ on a grid in (0, c] (paper Fig 2) and the union Ŝ of the admitted starts.
 
     ``n`` (an int ≥ 2) equally spaced κ in (0, c], or explicit ``kappas``, each in
     (0, c]. The paper restricts ψ0(0) to (−π/2, π/2) in R̄0(κ) but

@@ -18,8 +18,8 @@ def _axes(ax):
 
 def plot_roa(*, params, ellipse=None, exact=None, pi_roa_radius=None, rotations: int = 0, sweep=None, ax=None, title=None):
     """Draw any of: a Lyapunov ellipse (and ``rotations`` rotated copies, the paper's
-    Fig 12), an exact basin polygon, the PI-ROA disc of radius ``pi_roa_radius``,
-    a κ-sweep's admitted starts (Fig 4); with the pursuer's start and the target.
+    Fig 7), an exact basin polygon, the PI-ROA disc of radius ``pi_roa_radius``,
+    a κ-sweep's admitted starts (Fig 2); with the pursuer's start and the target.
     Returns the figure."""
     from .lyapunov import rotated
 
