@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
 import herdkit as hk
 from herdkit.cli import main
@@ -18,6 +21,50 @@ CIRCLE = hk.HerdingParams(k=1.0, omega=1.0, R=2.0, k1=0.0)
 @pytest.fixture(scope="module")
 def follower_map():
     return hk.basin(SPIRAL, "follower", kappa=1.0, psi0=0.0, grid=12, extent=(-2, 2, -2, 2), t_final=100.0)
+
+
+def scipy_follower_labels(points, *, k=1.0, omega=2.0, R=2.0, k1=1.0, kappa=1.0, t_final=100.0, t_check=130.0):
+    """Independent labels for followers of a leader starting at (kappa, 0): 0 settled, -2 escaped, -1 neither.
+
+    The leader and every follower are integrated together in the rotating frame (eq. (7) typed out
+    here, not herdkit.dynamics) by one solve_ivp (DOP853, rtol 1e-12: the error norm is an RMS over
+    all components, so one trajectory's error may be ~sqrt(2n) times that). The follower equilibrium
+    is the leader's (r0*, psi0*) from brentq on eq. (10) (Theorem 13).
+    * settled: within 1e-3 R of it at t_final and still at t_check (it stays: the point is stable);
+    * escaped: r(t_final) > 1.001 max r_p(t) over t in [50, t_check] (the leader has settled, so
+      r_p stays there) and r still growing: with r > r_p, dr/dt = k (r - r_p cos psi)/d^3 > 0 for ever.
+    Returns (labels, distance to the equilibrium at t_final, r at t_final, max r_p).
+    """
+    f = lambda r: r**3 - R**2 * math.exp(2 * k1 * (r - kappa)) * r + k / omega  # noqa: E731
+    r0 = brentq(f, 1e-9, kappa, xtol=1e-15)  # f(0) > 0 > f(kappa) here; one root (the paper's conditions)
+    rs = R * math.exp(k1 * (r0 - kappa))
+    star = r0 * np.array([r0 / rs, math.sqrt(1 - (r0 / rs) ** 2)])  # (r cos psi*, r sin psi*), cos psi* = r0*/R*
+
+    def rhs(t, y):
+        u, v = y[0::2], y[1::2]
+        rp = R * math.exp(k1 * (math.hypot(u[0], v[0]) - kappa))
+        du = u - rp
+        h = (du * du + v * v) ** 1.5
+        out = np.empty_like(y)
+        out[0::2] = k * du / h + omega * v
+        out[1::2] = k * v / h - omega * u
+        return out
+
+    pts = np.asarray(points, float)
+    ts = np.linspace(50.0, t_check, 161)
+    sol = solve_ivp(rhs, (0.0, t_check), np.concatenate([[kappa, 0.0], pts.ravel()]), method="DOP853",
+                    rtol=1e-12, atol=1e-14, t_eval=ts)
+    assert sol.status == 0
+    traj = sol.y.reshape(-1, 2, ts.size)
+    rp_max = float(np.max(R * np.exp(k1 * (np.hypot(*traj[0]) - kappa))))
+    follow = traj[1:]
+    i_end = int(np.flatnonzero(ts == t_final)[0])
+    d = np.hypot(follow[:, 0] - star[0], follow[:, 1] - star[1])
+    r = np.hypot(follow[:, 0], follow[:, 1])
+    labels = np.full(pts.shape[0], -1)
+    labels[(d[:, i_end] <= 1e-3 * R) & (d[:, -1] <= 1e-3 * R)] = 0
+    labels[(r[:, i_end] > 1.001 * rp_max) & (r[:, -1] > r[:, i_end])] = -2
+    return labels, d[:, i_end], r[:, i_end], rp_max
 
 
 def test_follower_map_fields(follower_map):
@@ -34,7 +81,16 @@ def test_follower_map_fields(follower_map):
     assert sum(counts.values()) == 144
     assert res.fraction == pytest.approx(counts["equilibrium_0"] / 144)
     assert res.area == pytest.approx(res.fraction * 16.0)
-    assert 0.05 < res.fraction < 0.5
+    # every cell against the independent SciPy labels (scipy_follower_labels): cell for cell, no cell
+    # excluded. The reference is unambiguous everywhere here by a wide margin (settled cells end
+    # < 1e-12 from the equilibrium, escaped ones beyond r = 6.6 while r_p <= 1.15), so no exclusion
+    # zone near the basin boundary is needed at this resolution (h = 1/3).
+    ref, d_end, r_end, rp_max = scipy_follower_labels(np.stack(np.meshgrid(res.x, res.y), -1).reshape(-1, 2))
+    assert np.all(ref != -1), "the reference is ambiguous somewhere"
+    assert np.max(d_end[ref == 0]) < 1e-9 and np.min(r_end[ref == -2]) > 4 * rp_max
+    np.testing.assert_array_equal(res.labels.ravel(), ref)
+    assert counts["equilibrium_0"] == int(np.sum(ref == 0)) == 27  # fraction 27/144 = 0.1875
+    assert res.fraction == np.sum(ref == 0) / 144
     assert np.all(np.isfinite(res.times))
     settled = res.labels >= 0
     assert np.all(res.convergence_time[settled] >= res.equilibria[0]["settle_from_t"])
@@ -206,3 +262,19 @@ def test_cli_tiled_store_gives_the_same_map(tmp_path, capsys):
     a, b = BasinResult.load(tmp_path / "a.npz"), BasinResult.load(tmp_path / "b.npz")
     np.testing.assert_array_equal(a.labels, b.labels)
     np.testing.assert_array_equal(a.times, b.times)
+
+
+def test_process_workers_give_the_in_process_map():
+    """herdkit.run_basin on 2 worker processes (tiles of 8) equals hk.basin computed in this process, cell for cell."""
+    from herdkit.sweep import make_executor, run_basin
+
+    kw = {"kappa": 1.0, "psi0": 0.0, "grid": 16, "extent": (-2.0, 2.0, -2.0, 2.0), "t_final": 100.0}
+    ref = hk.basin(SPIRAL, "follower", **kw)
+    with make_executor("processes", workers=2) as ex:
+        res = run_basin(SPIRAL, "follower", tile=8, executor=ex, **kw)
+    assert res.info["run"]["executor"].startswith("processes (2 workers)")
+    assert res.info["run"]["n_chunks"] == 4 and res.info["run"]["computed"] == 4
+    for name in ("labels", "times", "status", "n_steps", "n_rhs"):
+        np.testing.assert_array_equal(getattr(res, name), getattr(ref, name), err_msg=name)
+    assert res.equilibria == ref.equilibria and res.basin_label == ref.basin_label == 0
+    assert 0 < ref.fraction < 1  # a map with a boundary, so the tiles differ from one another

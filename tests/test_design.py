@@ -172,14 +172,56 @@ def test_circle_law_speed_is_constant():
 # ----------------------------------------------------------------- omega -> infinity
 
 
-def test_omega_limit_spiral_lemma_11():
-    table = hk.omega_limit_table(hk.HerdingParams(1.0, 2.0, 2.0, 1.0), kappa=1.0)
+def test_omega_limit_spiral_lemma_14():
+    """Lemma 14 (LaTeX numbering; label lem:r_limit_multiple): r* -> 0 as omega -> infinity, against roots
+    found here by brentq on eq. (10) typed out, f(r) = r^3 - R^2 e^{2 k1 (r - kappa)} r + k/omega.
+
+    Asymptote, from the cubic: f(r) = 0 iff r (R^2 e^{2 k1 (r - kappa)} - r^2) = k/omega, i.e. with
+    A = R^2 e^{-2 k1 kappa} and r_a = k/(omega A) = k e^{2 k1 kappa}/(omega R^2),
+        r/r_a = 1/D(r),  D(r) = e^{2 k1 r} - r^2/A = 1 + b r + c2 r^2 + c3 r^3 + O(r^4),
+    b = 2 k1, c2 = 2 k1^2 - 1/A, c3 = 4 k1^3/3. Iterating r = r_a/D(r) as r_a -> 0:
+        r* = r_a (1 - b r_a + a2 r_a^2 + a3 r_a^3 + O(r_a^4)),  a2 = 2 b^2 - c2,  a3 = -5 b^3 + 5 b c2 - c3.
+    So the relative error of the asymptote, 1 - r*/r_a = b r_a - a2 r_a^2 + ..., shrinks like 1/omega.
+    Also e^x >= 1 + x gives D(r) > 1 while r < 2 k1 A (= 1.08 here), hence 0 < r* < r_a: the bound
+    that proves the lemma.
+    """
+    from scipy.optimize import brentq
+
+    k, R, k1, kappa = 1.0, 2.0, 1.0, 1.0
+    table = hk.omega_limit_table(hk.HerdingParams(k, 2.0, R, k1), kappa=kappa)
+    ws = table.omegas
+    np.testing.assert_array_equal(ws, 2.0 * 2.0 ** np.arange(12))  # the default omegas: 2 ... 4096
+    A = R**2 * math.exp(-2 * k1 * kappa)
+    r_a = k / (ws * A)
+    np.testing.assert_allclose(table.asymptote, r_a, rtol=1e-14)
+
+    ref = []
+    for w, ra in zip(ws, r_a):
+        f = lambda r, w=w: r**3 - R**2 * math.exp(2 * k1 * (r - kappa)) * r + k / w  # noqa: E731
+        # f(0) = k/omega > 0 > f(r_a), and the paper's conditions hold here (exactly one positive root)
+        assert f(0.0) > 0 > f(ra)
+        ref.append(brentq(f, 0.0, ra, xtol=1e-300, rtol=1e-15))
+    ref = np.array(ref)
+    np.testing.assert_allclose(table.radius, ref, rtol=1e-12)
+    assert np.all(ref < 2 * k1 * A)  # (2 k1 A = 1.08) where D(r) > 1, so the bound r* < r_a applies:
+    assert np.all((0 < ref) & (ref < r_a))  # r* < r_a = O(1/omega)
     assert np.all(np.diff(table.radius) < 0)
-    assert table.radius[-1] < 1e-3
-    # leading order r* ~ k e^{2 k1 kappa}/(omega R^2); R* -> R e^{-k1 kappa}; psi* -> pi/2
-    assert table.radius[-1] == pytest.approx(table.asymptote[-1], rel=1e-2)
-    assert table.pursuer_radius[-1] == pytest.approx(2.0 * math.exp(-1.0), rel=1e-3)
-    assert table.psi[-1] == pytest.approx(math.pi / 2, abs=1e-3)
+
+    # the asymptote's relative error, from the expansion above: within 5 % of the next term at every
+    # omega, so |rel/(b r_a) - 1| <= 1.05 a2 r_a/b: a tolerance that shrinks like 1/omega (1.9e-3 at 4096)
+    b, c2, c3 = 2 * k1, 2 * k1**2 - 1 / A, 4 * k1**3 / 3
+    a2, a3 = 2 * b**2 - c2, -5 * b**3 + 5 * b * c2 - c3  # 7.85, -39.8 here
+    rel = 1.0 - table.radius / r_a
+    assert np.all(np.abs(rel - b * r_a) <= 1.05 * a2 * r_a**2), (rel - b * r_a) / (a2 * r_a**2)
+    assert abs(rel[-1] / (b * r_a[-1]) - 1.0) < 2e-3
+    # and the second-order form is right to within 5 % of the third-order term (shrinks like 1/omega^3)
+    assert np.all(np.abs(rel - (b * r_a - a2 * r_a**2)) <= 1.05 * abs(a3) * r_a**3)
+    # R* = R e^{k1 (r* - kappa)} -> R e^{-k1 kappa} and psi* = arccos(r*/R*) -> pi/2, from the reference root
+    Rs = R * np.exp(k1 * (ref - kappa))
+    np.testing.assert_allclose(table.pursuer_radius, Rs, rtol=1e-12)
+    np.testing.assert_allclose(table.psi, np.arccos(ref / Rs), rtol=1e-12)
+    assert np.all(np.abs(table.pursuer_radius / (R * math.exp(-k1 * kappa)) - 1.0) <= np.expm1(k1 * r_a))
+    assert np.all(np.pi / 2 - table.psi <= 1.01 * r_a / (R * math.exp(-k1 * kappa)))  # arccos x ~ pi/2 - x
     assert set(table.kinds) == {"stable"}
     d = table.to_dict()
     assert len(d["omega"]) == len(d["radius"]) == 12

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
+from scipy.optimize import brentq
 
 import herdkit as hk
 from herdkit.dynamics import pursuer_radius_kernel, uv_velocity_kernel
@@ -202,12 +203,48 @@ def test_circle_labels_equal_simulate_reference():
 
 
 def test_farthest_labels_and_times():
+    """Each point is the farthest evader (kappa = its own radius). Reference, per point: eq. (7) typed out
+    here (not herdkit's kernels), solve_ivp DOP853 rtol 1e-12 with dense output, and the equilibrium of
+    its kappa from brentq on eq. (10). Required: label 0 (the reference converges, to < 1e-8 by t = 300);
+    at the engine's decision time t_i the engine state equals the reference (1e-7; engine rtol 1e-8) and
+    lies within settle_tol of the equilibrium; no earlier than the reference first enters that ball; and
+    the reference never leaves the ball after t_i (what "settled" certifies)."""
+    k, omega, R, k1 = SPIRAL.k, SPIRAL.omega, SPIRAL.R, SPIRAL.k1
     pts = np.array([[1.0, 0.0], [0.7071, 0.7071], [-1.5, 0.5], [0.2, -0.1]])
     res = label_leaders(SPIRAL, pts, t_final=100.0)
+    tol = res.info["settle_tol"]
+    assert tol == pytest.approx(1e-3 * R)
     assert res.labels.tolist() == [0, 0, 0, 0]
-    # the final state is the equilibrium of each point's own κ (0.445787... for κ = 1)
-    assert abs(np.hypot(*res.final[1]) - 0.445787) < 3e-3
-    assert np.all(np.isfinite(res.times)) and np.all(res.times > 0)
+    assert np.all(res.status == Status.SETTLED)
+    tt = np.linspace(0.0, 300.0, 300_001)
+    for start, t_i, fin in zip(pts, res.times, res.final):
+        kappa = float(np.hypot(*start))
+        f = lambda r, kappa=kappa: r**3 - R**2 * math.exp(2 * k1 * (r - kappa)) * r + k / omega  # noqa: E731
+        # every positive root is below max(1, (ln(1 + q) + 2 ln(2/k1) - 2 - ln a)/k1), a = R^2 e^{-2 k1 kappa}
+        # (the bound derived in test_equilibria._root_interval), which is below kappa + 1 here; a scan
+        # of (0, kappa + 1] finds one sign change: a single equilibrium (also for kappa = 1.58 > c)
+        log_a = 2 * math.log(R) - 2 * k1 * kappa
+        assert max(1.0, (math.log1p(k / omega) + 2 * math.log(2 / k1) - 2 - log_a) / k1) < kappa + 1.0
+        scan = np.array([f(r) for r in np.linspace(1e-9, kappa + 1.0, 10_001)])
+        assert np.sum(np.sign(scan[1:]) != np.sign(scan[:-1])) == 1
+        r_star = brentq(f, 1e-9, kappa + 1.0, xtol=1e-15)
+        rs = R * math.exp(k1 * (r_star - kappa))
+        star = np.array([r_star * r_star / rs, r_star * math.sqrt(1 - (r_star / rs) ** 2)])
+
+        def rhs(t, y, kappa=kappa):
+            rp = R * math.exp(k1 * (math.hypot(y[0], y[1]) - kappa))
+            h = ((y[0] - rp) ** 2 + y[1] ** 2) ** 1.5
+            return [k * (y[0] - rp) / h + omega * y[1], k * y[1] / h - omega * y[0]]
+
+        ref = solve_ivp(rhs, (0.0, 300.0), start, method="DOP853", rtol=1e-12, atol=1e-14, dense_output=True)
+        d = np.hypot(*(ref.sol(tt).T - star).T)
+        assert d[-1] < 1e-8  # the reference converges to the equilibrium of its kappa
+        assert np.hypot(*(fin - ref.sol(t_i))) < 1e-7, (start, t_i)
+        assert np.hypot(*(fin - star)) <= tol
+        assert t_i >= tt[np.argmax(d <= tol)] - 1e-3  # not before the reference first reaches the ball
+        assert np.all(d[tt >= t_i] <= tol), (start, t_i)  # and it never leaves it afterwards
+    # kappa = 1: (r*, psi*) = (0.445793, 1.172374) (the paper's 0.4458, Fig 5): within settle_tol = 2e-3
+    assert abs(np.hypot(*res.final[0]) - 0.445793) <= tol
 
 
 def test_escaped_and_collided_are_labelled_never_nan():

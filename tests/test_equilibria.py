@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import herdkit as hk
@@ -226,6 +226,41 @@ def test_a_tangential_double_root_is_found():
     assert len(hk.equilibria(hk.HerdingParams(q_star * 1.01, 1.0, R, k1), kappa=kappa)) == 1
 
 
+def _g_scan(log_r, q, log_a, k1):
+    """g(r) = ln(r^3 + q) - ln r - ln a - 2 k1 r on a grid of x = ln r, in a form that cannot overflow:
+    ln(r^3 + q) = logaddexp(3 x, ln q). Typed out here, independently of herdkit.equilibria.
+    Returns g and the size of its terms (for a relative zero test)."""
+    cubic = np.logaddexp(3.0 * log_r, math.log(q))
+    lin = 2.0 * k1 * np.exp(log_r)
+    return cubic - log_r - log_a - lin, np.abs(cubic) + np.abs(log_r) + abs(log_a) + lin
+
+
+def _root_interval(q, log_a, k1):
+    """(ln r_lo, ln r_hi) with every positive root of f(r) = r^3 - a e^{2 k1 r} r + q strictly inside.
+
+    a = R^2 e^{-2 k1 kappa}, so f is eq. (10); g(r) = 0 iff f(r) = 0 for r > 0.
+    * Lower: r_lo = min(1/(2 k1), q/(e a)). For 0 < r <= r_lo, 2 k1 r <= 1 so
+      a r e^{2 k1 r} <= e a r <= q < r^3 + q: f(r) > 0.
+    * Upper: a root r >= 1 has a e^{2 k1 r} = r^2 + q/r <= (1 + q) r^2, i.e.
+      ln a + 2 k1 r <= ln(1 + q) + 2 ln r. The tangent bound ln r <= ln c - 1 + r/c of the
+      concave log at c = 2/k1 turns this into k1 r <= ln(1 + q) + 2 ln(2/k1) - 2 - ln a, so
+      r_hi = max(1, (ln(1 + q) + 2 ln(2/k1) - 2 - ln a)/k1) bounds every root, with f(r) < 0 beyond it.
+    Both are kept in log form (a can be e^-4000 here).
+    """
+    log_lo = min(-math.log(2.0 * k1), math.log(q) - 1.0 - log_a)
+    hi = (math.log1p(q) + 2.0 * math.log(2.0 / k1) - 2.0 - log_a) / k1
+    return log_lo, math.log(max(1.0, hi))
+
+
+def _sign_changes(x, q, log_a, k1):
+    """Brackets [x_i, x_{i+1}] (in ln r) where g changes sign on the grid x; |g| within rounding of 0 is skipped."""
+    g, size = _g_scan(x, q, log_a, k1)
+    keep = np.abs(g) > 1e-12 * size
+    xs, sg = x[keep], np.sign(g[keep])
+    flips = np.flatnonzero(sg[1:] != sg[:-1])
+    return [(xs[i], xs[i + 1]) for i in flips], sg
+
+
 @settings(max_examples=80, deadline=None)
 @given(
     k=st.floats(0.01, 100.0),
@@ -234,23 +269,71 @@ def test_a_tangential_double_root_is_found():
     k1=st.floats(1e-9, 100.0),
     kappa=st.floats(0.01, 20.0),
 )
+@example(k=1.0, omega=2.0, R=2.0, k1=0.1, kappa=1.0)  # three simple roots (0.149, 2.205, 27.04)
+@example(k=1.0, omega=100.0, R=2.0, k1=1.0, kappa=2.0)  # three roots with the gain condition
+@example(k=1.0, omega=2.0, R=2.0, k1=1.0, kappa=1.0)  # the paper's worked example: one root
 def test_spiral_roots_anywhere_are_roots_and_odd_in_number(k, omega, R, k1, kappa):
-    """Any admissible or not: 1 or 3 roots (2 only at a tangency), each a true root; no warnings."""
+    """Admissible or not: spiral_roots returns every positive root of eq. (10), each a true root.
+
+    Reference: a brute-force sign scan of g (typed out above, log form) over the interval that
+    provably holds every root (see _root_interval), 400 001 points uniform in ln r: every sign
+    change of g must hold exactly one returned simple root and every returned simple root must
+    lie in one (or, for a pair closer than the scan's spacing, in the sign changes of a local
+    scan 1e-8 fine in ln r), so a root finder that drops a root fails. Between consecutive returned roots g
+    has the sign the roots imply (+ below the first, flipping at each simple root, not at a
+    double one), and g(0+) > 0 > g(r_hi) makes the number of simple roots odd.
+    """
     p = hk.HerdingParams(k, omega, R, k1)
     for e in hk.equilibria(p, kappa=kappa):
         assert 0.0 < e.psi < math.pi / 2 and e.r > 0.0
         assert np.all(np.isfinite(hk.stability(p, e).eigenvalues))
     roots = spiral_roots(p, kappa)
-    multiplicity = sum(m for _, m in roots)
-    assert multiplicity in (1, 3)
+    rs = [r for r, _ in roots]
+    assert rs == sorted(rs) and len(set(rs)) == len(rs)
     q = k / omega
     log_a = 2 * math.log(R) - 2 * k1 * kappa
     for r, _ in roots:
         g = math.log(r**3 + q) - math.log(r) - log_a - 2 * k1 * r
         assert abs(g) < 1e-9 * (1 + abs(math.log(r**3 + q)) + abs(math.log(r)) + abs(log_a) + 2 * k1 * r)
-    # sign check between the roots: g alternates +, -, +, - (brackets real crossings)
-    rs = [r for r, _ in roots]
-    assert rs == sorted(rs)
+
+    # the region every root lies in, and g's sign at its ends
+    log_lo, log_hi = _root_interval(q, log_a, k1)
+    (g_lo, g_hi), _ = _g_scan(np.array([log_lo, log_hi]), q, log_a, k1)
+    assert g_lo > 0 > g_hi
+    assert all(log_lo < math.log(r) < log_hi for r in rs)
+
+    # brute-force scan: each sign change brackets exactly one returned simple root, and vice versa
+    simple = [r for r, m in roots if m == 1]
+    brackets, _ = _sign_changes(np.linspace(log_lo, log_hi, 400_001), q, log_a, k1)
+    assert len(brackets) % 2 == 1  # g goes from + to -: an odd number of sign changes
+    in_bracket = [[r for r in simple if a <= math.log(r) <= b] for a, b in brackets]
+    missed = [r for r in simple if not any(a <= math.log(r) <= b for a, b in brackets)]
+    assert all(len(found) == 1 for found in in_bracket), (brackets, rs)
+    if missed:
+        # only a pair of roots closer than the scan's spacing can hide from it: a local scan with
+        # spacing 1e-8 in ln r around each must see it
+        assert len(missed) % 2 == 0
+        for r in missed:
+            x = np.linspace(math.log(r) - 1e-3, math.log(r) + 1e-3, 200_001)
+            local, _ = _sign_changes(x, q, log_a, k1)
+            assert any(a <= math.log(r) <= b for a, b in local), (r, rs)
+    assert len(brackets) + len(missed) == len(simple)
+
+    # sign of g between consecutive returned roots: + below, flipping at each simple root
+    ends = [log_lo, *[math.log(r) for r in rs], log_hi]
+    sign = 1.0
+    for i in range(len(ends) - 1):
+        mid = np.array([0.5 * (ends[i] + ends[i + 1])])
+        g_mid, size = _g_scan(mid, q, log_a, k1)
+        if abs(g_mid[0]) > 1e-12 * size[0]:  # (a near-tangent pair: g within rounding of 0)
+            assert np.sign(g_mid[0]) == sign, (i, rs, g_mid)
+        if i < len(roots) and roots[i][1] == 1:
+            sign = -sign
+    assert sign == -1.0  # g(r_hi) < 0 after all the sign changes
+    # odd: one or three roots counted with multiplicity, and an odd number of simple ones when all are simple
+    assert sum(m for _, m in roots) in (1, 3)
+    if all(m == 1 for _, m in roots):
+        assert len(roots) % 2 == 1
 
 
 def test_spiral_kappa_defaults_to_the_paper_example_and_is_validated():

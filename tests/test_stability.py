@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
 import herdkit as hk
 from herdkit.equilibria import CIRCLE_EXISTENCE_BOUND
@@ -255,12 +257,76 @@ def test_simulation_near_the_circle_law_equilibria():
     assert abs(away.final_radii[0] - saddle_eq.r) > 0.05
 
 
-def test_outer_root_attracts_a_lone_evader_outside_the_conditions():
-    """k1 = 0.1 (2 k1^2 R^2 < 1): three roots; the outer one (r = 27.04) is stable for J1."""
-    p = hk.HerdingParams(1.0, 2.0, 2.0, 0.1)
-    eqs = hk.equilibria(p, kappa=1.0)
-    inner, middle, outer = eqs
+def _lone_evader_rhs(k, omega, R, k1, kappa):
+    """Eq. (7) for one evader in the rotating frame, typed out here (not herdkit.dynamics):
+    the pursuer sits at (R e^{k1 (r - kappa)}, 0) with r the evader's own radius."""
+
+    def rhs(t, y):
+        u, v = y
+        rp = R * math.exp(k1 * (math.hypot(u, v) - kappa))
+        h = ((u - rp) ** 2 + v * v) ** 1.5
+        return [k * (u - rp) / h + omega * v, k * v / h - omega * u]
+
+    return rhs
+
+
+def test_outer_root_attracts_a_lone_evader_when_kappa_is_held_fixed():
+    """k1 = 0.1 (2 k1^2 R^2 = 0.08 < 1, outside Lemma 2's conditions), kappa = 1: three roots, and the
+    outer one (r = 27.04) is stable for J1 -- as an equilibrium of the lone evader's closed loop with
+    kappa a FIXED parameter of the law (held at 1), the evader starting elsewhere.
+
+    In the paper kappa = r0(0), and a lone evader is its own leader: one that starts near r = 27 has
+    kappa ~ 27 and another equilibrium set (a single root, near r = 61.3), while one that starts on
+    r = kappa = 1 goes to the INNER root. Both readings are checked, each against solve_ivp (DOP853,
+    rtol 1e-10) on the right-hand side typed out in _lone_evader_rhs, and the roots against brentq on
+    eq. (10) typed out here.
+    """
+    k, omega, R, k1, kappa = 1.0, 2.0, 2.0, 0.1, 1.0
+    p = hk.HerdingParams(k, omega, R, k1)
+    eqs = hk.equilibria(p, kappa=kappa)
     assert [hk.stability(p, e).kind for e in eqs] == ["stable", "saddle", "stable"]
-    # the rotating-frame rhs vanishes at each, with the pursuer at R e^{k1 (r - kappa)}
-    for e in eqs:
-        assert np.max(np.abs(hk.dynamics.rhs_rpsi(e.rpsi[None], p, 1.0))) < 1e-9 * p.omega
+    inner, middle, outer = eqs
+
+    # reference roots: brentq on g(r) = ln(r^3 + k/omega) - ln r - ln R^2 + 2 k1 (kappa - r) (eq. (10) / r,
+    # in logs) on brackets whose end signs are asserted
+    def g(r, kap=kappa):
+        return math.log(r**3 + k / omega) - math.log(r) - 2 * math.log(R) - 2 * k1 * (r - kap)
+
+    brackets = [(0.01, 1.0), (1.0, 10.0), (10.0, 100.0)]
+    assert [(np.sign(g(a)), np.sign(g(b))) for a, b in brackets] == [(1, -1), (-1, 1), (1, -1)]
+    ref = [brentq(g, a, b, xtol=1e-14, rtol=1e-15) for a, b in brackets]
+    np.testing.assert_allclose([e.r for e in eqs], ref, rtol=1e-12)
+
+    def uv_star(r, kap):
+        rp = R * math.exp(k1 * (r - kap))  # R* (Lemma pursuer_radius), psi* = arccos(r/R*)
+        psi = math.acos(r / rp)
+        return np.array([r * math.cos(psi), r * math.sin(psi)])
+
+    star_out = uv_star(ref[2], kappa)
+    np.testing.assert_allclose(outer.uv, star_out, atol=1e-9)
+
+    # kappa held at 1: starts 0.02 from the outer root in 8 directions (the evader is only 0.136 from
+    # the pursuer there) all converge to it; J1's eigenvalues there are about -678 and -795, so t = 1
+    # is hundreds of e-foldings
+    rhs = _lone_evader_rhs(k, omega, R, k1, kappa)
+    for ang in np.linspace(0.0, 2 * np.pi, 8, endpoint=False):
+        start = star_out + 0.02 * np.array([math.cos(ang), math.sin(ang)])
+        sol = solve_ivp(rhs, (0.0, 1.0), start, method="DOP853", rtol=1e-10, atol=1e-12)
+        assert sol.status == 0
+        assert np.hypot(*(sol.y[:, -1] - star_out)) < 1e-9, ang
+    # ...and a start next to the middle root (the saddle) leaves it
+    sol = solve_ivp(rhs, (0.0, 20.0), 1.001 * middle.uv, method="DOP853", rtol=1e-10, atol=1e-12)
+    assert np.hypot(*(sol.y[:, -1] - middle.uv)) > 0.1
+
+    # kappa = r0(0), the paper's reading: a lone evader starting on r = kappa = 1 goes to the inner root
+    star_in = uv_star(ref[0], kappa)
+    for psi0 in (0.0, 2.0, 4.0):
+        sol = solve_ivp(rhs, (0.0, 250.0), [math.cos(psi0), math.sin(psi0)], method="DOP853", rtol=1e-10,
+                        atol=1e-12)
+        assert np.hypot(*(sol.y[:, -1] - star_in)) < 1e-7, psi0  # J1's rate there is 0.083: e^-20 by t = 250
+    np.testing.assert_allclose(inner.uv, star_in, atol=1e-9)
+    # and near r = 27 with kappa = r0(0) the outer root is not an equilibrium at all: one root near 61.3
+    kap27 = float(np.hypot(*star_out))
+    assert g(50.0, kap27) > 0 > g(70.0, kap27)
+    assert [e.r for e in hk.equilibria(p, kappa=kap27)] == pytest.approx([brentq(g, 50.0, 70.0, args=(kap27,))],
+                                                                         rel=1e-10)

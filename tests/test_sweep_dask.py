@@ -47,6 +47,24 @@ def test_local_cluster_equals_serial(threaded_cluster):
     assert threaded_cluster.client.scheduler.address.startswith("tcp://127.0.0.1:")
 
 
+def test_dask_worker_processes_give_the_in_process_basin():
+    """A LocalCluster of 2 worker processes runs a basin map (16^2 in tiles of 8): cell for cell the
+    map hk.basin computes in this process (labels, times, status and work counters)."""
+    import os
+
+    ref = hk.basin(SPIRAL, "follower", grid=16, **W1)
+    with make_executor("dask", workers=2) as ex:
+        pids = set(ex.client.run(os.getpid).values())
+        res = run_basin(SPIRAL, "follower", grid=16, tile=8, executor=ex, **W1)
+    assert len(pids) == 2 and os.getpid() not in pids  # two worker processes, not this one
+    assert "LocalCluster on loopback, 2 workers" in res.info["run"]["executor"]
+    assert res.info["run"]["n_chunks"] == 4 and res.info["run"]["computed"] == 4
+    for f in FIELDS:
+        np.testing.assert_array_equal(getattr(res, f), getattr(ref, f), err_msg=f)
+    assert res.equilibria == ref.equilibria and res.basin_label == ref.basin_label == 0
+    assert 0 < ref.fraction < 1  # a map with a boundary
+
+
 def test_worker_processes_equal_serial_and_retry(tmp_path, monkeypatch):
     """Real worker processes (spawned, they inherit the fault hook): chunk 2 fails once and is retried."""
     ref = parameter_sweep(omega="1:3:4", R="1.5,2", basin_grid=8, t_final=50.0, chunk_size=2)
