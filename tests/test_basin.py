@@ -26,10 +26,10 @@ def follower_map():
 def scipy_follower_labels(points, *, k=1.0, omega=2.0, R=2.0, k1=1.0, kappa=1.0, t_final=100.0, t_check=130.0):
     """Independent labels for followers of a leader starting at (kappa, 0): 0 settled, -2 escaped, -1 neither.
 
-    The leader and every follower are integrated together in the rotating frame (eq. (7) typed out
+    The leader and every follower are integrated together in the rotating frame (eq. (6) typed out
     here, not herdkit.dynamics) by one solve_ivp (DOP853, rtol 1e-12: the error norm is an RMS over
     all components, so one trajectory's error may be ~sqrt(2n) times that). The follower equilibrium
-    is the leader's (r0*, psi0*) from brentq on eq. (10) (Theorem 13).
+    is the leader's (r0*, psi0*) from brentq on eq. (9) (Theorem 13).
     * settled: within 1e-3 R of it at t_final and still at t_check (it stays: the point is stable);
     * escaped: r(t_final) > 1.001 max r_p(t) over t in [50, t_check] (the leader has settled, so
       r_p stays there) and r still growing: with r > r_p, dr/dt = k (r - r_p cos psi)/d^3 > 0 for ever.

@@ -174,7 +174,7 @@ def test_circle_law_speed_is_constant():
 
 def test_omega_limit_spiral_lemma_14():
     """Lemma 14 (LaTeX numbering; label lem:r_limit_multiple): r* -> 0 as omega -> infinity, against roots
-    found here by brentq on eq. (10) typed out, f(r) = r^3 - R^2 e^{2 k1 (r - kappa)} r + k/omega.
+    found here by brentq on eq. (9) typed out, f(r) = r^3 - R^2 e^{2 k1 (r - kappa)} r + k/omega.
 
     Asymptote, from the cubic: f(r) = 0 iff r (R^2 e^{2 k1 (r - kappa)} - r^2) = k/omega, i.e. with
     A = R^2 e^{-2 k1 kappa} and r_a = k/(omega A) = k e^{2 k1 kappa}/(omega R^2),

@@ -136,7 +136,7 @@ def test_leader_table_interpolation_error(w1_table):
 
 
 def test_paper_equilibrium_from_engine():
-    """Leader at (0.7071, 0.7071): r* = 0.445787, ψ* = 1.172381, R* = 1.149060 (paper Figs 8, 13)."""
+    """Leader at (0.7071, 0.7071): r* = 0.445787, ψ* = 1.172381, R* = 1.149060 (paper Fig 10, Theorem 13)."""
     tab = leader_table(SPIRAL, (0.7071, 0.7071), 60.0)
     eq = tab.equilibrium
     assert abs(eq.r - 0.445787) < 2e-6 and abs(eq.psi - 1.172381) < 2e-6
@@ -203,9 +203,9 @@ def test_circle_labels_equal_simulate_reference():
 
 
 def test_farthest_labels_and_times():
-    """Each point is the farthest evader (kappa = its own radius). Reference, per point: eq. (7) typed out
+    """Each point is the farthest evader (kappa = its own radius). Reference, per point: eq. (6) typed out
     here (not herdkit's kernels), solve_ivp DOP853 rtol 1e-12 with dense output, and the equilibrium of
-    its kappa from brentq on eq. (10). Required: label 0 (the reference converges, to < 1e-8 by t = 300);
+    its kappa from brentq on eq. (9). Required: label 0 (the reference converges, to < 1e-8 by t = 300);
     at the engine's decision time t_i the engine state equals the reference (1e-7; engine rtol 1e-8) and
     lies within settle_tol of the equilibrium; no earlier than the reference first enters that ball; and
     the reference never leaves the ball after t_i (what "settled" certifies)."""
@@ -243,7 +243,7 @@ def test_farthest_labels_and_times():
         assert np.hypot(*(fin - star)) <= tol
         assert t_i >= tt[np.argmax(d <= tol)] - 1e-3  # not before the reference first reaches the ball
         assert np.all(d[tt >= t_i] <= tol), (start, t_i)  # and it never leaves it afterwards
-    # kappa = 1: (r*, psi*) = (0.445793, 1.172374) (the paper's 0.4458, Fig 5): within settle_tol = 2e-3
+    # kappa = 1: (r*, psi*) = (0.445793, 1.172374) (the paper's 0.4458, Fig 8(a)): within settle_tol = 2e-3
     assert abs(np.hypot(*res.final[0]) - 0.445793) <= tol
 
 

@@ -5,7 +5,7 @@ psi0 = 0, t_final = 100. Two samples from a coarse (40 x 40) engine map: 100 cen
 have a neighbour with another label (h = 0.1 from the boundary at most), and 50 pairs of such
 neighbours bisected with the engine down to 3.1e-3 apart (100 starts hugging the boundary). Each
 start is labelled by the engine (label_followers on explicit points) and, independently, by
-SciPy: the leader and the follower integrated together (eq. (7) in the rotating frame typed out
+SciPy: the leader and the follower integrated together (eq. (6) in the rotating frame typed out
 below, not herdkit's kernels; solve_ivp DOP853, rtol 1e-10, atol 1e-12) with a decision rule of its
 own (see scipy_outcome). Every start whose SciPy outcome is unambiguous must get the same label
 from the engine; the counts are printed (run with -s). The slow test_engine.py
@@ -32,7 +32,7 @@ AMBIGUOUS = 99  # the reference's "cannot tell"
 
 
 def pair_rhs(t, y):
-    """Leader y[0:2] and one follower y[2:4] in the rotating frame (paper eq. (7))."""
+    """Leader y[0:2] and one follower y[2:4] in the rotating frame (paper eq. (6))."""
     rp = R * math.exp(K1 * (math.hypot(y[0], y[1]) - KAPPA))
     a, b = y[0] - rp, y[2] - rp
     h0 = (a * a + y[1] * y[1]) ** 1.5
@@ -42,7 +42,7 @@ def pair_rhs(t, y):
 
 
 def follower_equilibrium() -> np.ndarray:
-    """(u*, v*) of the follower's stable equilibrium: the leader's (Theorem 13), from brentq on eq. (10)."""
+    """(u*, v*) of the follower's stable equilibrium: the leader's (Theorem 13), from brentq on eq. (9)."""
     f = lambda r: r**3 - R**2 * math.exp(2 * K1 * (r - KAPPA)) * r + K / OMEGA  # noqa: E731
     assert f(1e-9) > 0 > f(KAPPA)  # one root (the paper's conditions hold: 2 k1^2 R^2 = 8, kappa < 1.04)
     r0 = brentq(f, 1e-9, KAPPA, xtol=1e-15)

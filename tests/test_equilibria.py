@@ -48,8 +48,8 @@ def test_spiral_equilibrium_matches_the_measured_simulation():
     assert eq5.pursuer_radius == pytest.approx(0.938548, abs=5e-7)
 
 
-def test_paper_fig_9_angle_is_an_erratum():
-    """The paper prints psi* = 1.1728 for Figs 8-9; the equilibrium is 1.1724 for kappa = 1 or 0.99999."""
+def test_paper_fig_10_angle_is_an_erratum():
+    """The paper prints psi* = 1.1728 for Fig 10; the equilibrium is 1.1724 for kappa = 1 or 0.99999."""
     p = hk.HerdingParams(1.0, 2.0, 2.0, 1.0)
     for kappa in (1.0, PAPER_KAPPA):
         psi = hk.equilibria(p, kappa=kappa)[0].psi
@@ -57,8 +57,8 @@ def test_paper_fig_9_angle_is_an_erratum():
         assert not rounds_to(psi, "1.1728")
 
 
-def test_paper_figs_10_11_circle_equilibrium_is_for_omega_1():
-    """Figs 10-11 say omega = 2 but (r_s2, psi_s2) = (0.2541, 1.4434) is the omega = 1 equilibrium."""
+def test_paper_fig_11_circle_equilibrium_is_for_omega_1():
+    """Fig 11 says omega = 2 but (r_s2, psi_s2) = (0.2541, 1.4434) is the omega = 1 equilibrium."""
     at_2 = hk.equilibria(hk.HerdingParams(k=1.0, omega=2.0, R=2.0, k1=0.0))
     assert [e.label for e in at_2] == ["r_s2", "r_s1"]
     assert rounds_to(at_2[0].r, "0.1255") and rounds_to(at_2[0].psi, "1.5080")
@@ -238,7 +238,7 @@ def _g_scan(log_r, q, log_a, k1):
 def _root_interval(q, log_a, k1):
     """(ln r_lo, ln r_hi) with every positive root of f(r) = r^3 - a e^{2 k1 r} r + q strictly inside.
 
-    a = R^2 e^{-2 k1 kappa}, so f is eq. (10); g(r) = 0 iff f(r) = 0 for r > 0.
+    a = R^2 e^{-2 k1 kappa}, so f is eq. (9); g(r) = 0 iff f(r) = 0 for r > 0.
     * Lower: r_lo = min(1/(2 k1), q/(e a)). For 0 < r <= r_lo, 2 k1 r <= 1 so
       a r e^{2 k1 r} <= e a r <= q < r^3 + q: f(r) > 0.
     * Upper: a root r >= 1 has a e^{2 k1 r} = r^2 + q/r <= (1 + q) r^2, i.e.
@@ -273,7 +273,7 @@ def _sign_changes(x, q, log_a, k1):
 @example(k=1.0, omega=100.0, R=2.0, k1=1.0, kappa=2.0)  # three roots with the gain condition
 @example(k=1.0, omega=2.0, R=2.0, k1=1.0, kappa=1.0)  # the paper's worked example: one root
 def test_spiral_roots_anywhere_are_roots_and_odd_in_number(k, omega, R, k1, kappa):
-    """Admissible or not: spiral_roots returns every positive root of eq. (10), each a true root.
+    """Admissible or not: spiral_roots returns every positive root of eq. (9), each a true root.
 
     Reference: a brute-force sign scan of g (typed out above, log form) over the interval that
     provably holds every root (see _root_interval), 400 001 points uniform in ln r: every sign
@@ -354,7 +354,7 @@ def test_spiral_kappa_defaults_to_the_paper_example_and_is_validated():
 
 @settings(max_examples=40, deadline=None)
 @given(admissible)
-def test_theorem_9_followers_share_the_leaders_equilibrium_plus_a_saddle(t):
+def test_theorem_13_followers_share_the_leaders_equilibrium_plus_a_saddle(t):
     p, kappa = _admissible_point(t)
     leader = hk.equilibria(p, kappa=kappa)[0]
     assert hk.common_equilibrium(p, kappa) == leader
@@ -380,7 +380,7 @@ def test_theorem_9_followers_share_the_leaders_equilibrium_plus_a_saddle(t):
     assert hk.stability(p, other).follower_kind == "saddle"
 
 
-def test_theorem_9_counterexample_at_paper_point():
+def test_theorem_13_counterexample_at_paper_point():
     p = hk.HerdingParams(1.0, 2.0, 2.0, 1.0)
     followers = hk.follower_equilibria(p, 1.0)
     assert [e.label for e in followers] == ["leader", "follower"]

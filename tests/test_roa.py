@@ -19,7 +19,7 @@ from herdkit.roa import manifold
 from herdkit.roa.basin import basin
 from herdkit.roa.compare import compare_leader, compare_sweep
 
-CIRCLE = hk.HerdingParams(k=1.0, omega=1.0, R=2.0, k1=0.0)  # paper Fig 12
+CIRCLE = hk.HerdingParams(k=1.0, omega=1.0, R=2.0, k1=0.0)  # paper Fig 7
 SPIRAL = hk.HerdingParams(k=1.0, omega=2.0, R=2.0, k1=1.0)
 
 
@@ -41,7 +41,7 @@ def circle_grid():
 def circle_manifold_reference(k=1.0, omega=1.0, R=2.0, delta=1e-4):
     """The circle law's exact basin boundary computed here, independently of herdkit.roa.manifold.
 
-    Eq. (7) with k1 = 0 typed out; the saddle (r_s1, psi_s1) from brentq on r^3 - R^2 r + k/omega on
+    Eq. (6) with k1 = 0 typed out; the saddle (r_s1, psi_s1) from brentq on r^3 - R^2 r + k/omega on
     [R/sqrt 3, R] (Lemma 19) with cos psi = r/R; its stable direction from a central-difference
     Jacobian; both branches of the stable manifold integrated backwards (solve_ivp DOP853, rtol 1e-12)
     from 1e-8 off the saddle until they come within delta of the pursuer (R, 0), where both end; the
@@ -92,10 +92,10 @@ def circle_reference():
 
 @pytest.fixture(scope="module")
 def farthest_reference():
-    """Brute-force S of paper Fig 4 computed here: the 40 x 40 cell centres of [-c, c]^2, each the farthest
-    evader (kappa = its own radius), integrated together (eq. (7) typed out, solve_ivp DOP853 rtol 1e-10;
+    """Brute-force S of paper Fig 2 computed here: the 40 x 40 cell centres of [-c, c]^2, each the farthest
+    evader (kappa = its own radius), integrated together (eq. (6) typed out, solve_ivp DOP853 rtol 1e-10;
     the RMS error norm over 3200 components allows one trajectory ~60 times that), each compared with the
-    equilibrium of its own kappa (eq. (10) solved by a vectorised sign scan and bisection). Settled at
+    equilibrium of its own kappa (eq. (9) solved by a vectorised sign scan and bisection). Settled at
     t means within 1e-3 R of it at t and at every later output time up to 200."""
     k, omega, R, k1 = 1.0, 2.0, 2.0, 1.0
     c = math.log(2 * k1**2 * R**2) / (2 * k1)
@@ -207,8 +207,8 @@ def test_compare_leader_with_and_without_a_saddle():
 
 
 # ----------------------------------------------------------------- herding ellipses
-def paper_eq7_single(params, kappa):
-    """Eq. (7) for one evader (the farthest), typed out independently of herdkit.dynamics."""
+def paper_eq6_single(params, kappa):
+    """Eq. (6) for one evader (the farthest), typed out independently of herdkit.dynamics."""
 
     def f(w):
         u, v = w[:, 0], w[:, 1]
@@ -224,7 +224,7 @@ def test_reported_ellipses_verify_on_10k_random_boundary_points(which, circle_el
     ell = circle_ellipse if which == "circle" else lyap.leader_ellipse(SPIRAL, 1.0)
     params, kappa = (CIRCLE, 0.0) if which == "circle" else (SPIRAL, 1.0)
     assert ell.verified and ell.worst_margin < 0 and ell.n_checked >= 10_000
-    f = paper_eq7_single(params, kappa)
+    f = paper_eq6_single(params, kappa)
     # independent re-check at random angles (not the verification's own grid)
     rng = np.random.default_rng(1)
     theta = rng.uniform(0, 2 * np.pi, 10_000)
@@ -396,9 +396,9 @@ def test_kappa_sweep_admitted_starts_and_union_area(farthest_reference):
 
     exact_fraction, bounds = [], []
     for j, (kappa, ell) in enumerate(zip(kappas, sweep.ellipses)):
-        # Omega0(kappa) really is a Lyapunov sublevel set of eq. (7) (typed out in paper_eq7_single):
+        # Omega0(kappa) really is a Lyapunov sublevel set of eq. (6) (typed out in paper_eq6_single):
         # V' < 0 on 20 000 boundary points and on 20 000 points inside
-        f = paper_eq7_single(SPIRAL, kappa)
+        f = paper_eq6_single(SPIRAL, kappa)
         theta = np.linspace(0, 2 * np.pi, 20000, endpoint=False)
         w = np.linalg.solve(np.linalg.cholesky(ell.A).T, np.stack([np.cos(theta), np.sin(theta)])).T
         for scale in (1.0, np.sqrt(np.linspace(1e-4, 1, 20000))[:, None]):
@@ -412,7 +412,7 @@ def test_kappa_sweep_admitted_starts_and_union_area(farthest_reference):
         exact_fraction.append(frac)
         bounds.append(n_arcs / n_angles)
         # every admitted start converges (the leader starts at radius kappa: kappa = r0(0) holds), by
-        # solve_ivp on eq. (7) typed out, all starts of one kappa at once; rate ~0.07, so t = 300
+        # solve_ivp on eq. (6) typed out, all starts of one kappa at once; rate ~0.07, so t = 300
         starts = kappa * np.stack([np.cos(sweep.psi0[j]), np.sin(sweep.psi0[j])], -1)[sweep.inside[j]]
         assert np.array_equal(sweep.inside[j], ell.contains(kappa * np.stack([np.cos(sweep.psi0[j]),
                                                                               np.sin(sweep.psi0[j])], -1)))
@@ -477,17 +477,17 @@ def run_cli(capsys, *argv):
     return code, out, err
 
 
-FIG12 = ("--k1", "0", "--omega", "1")  # the paper's Fig 12 example: the circle law, k = 1, omega = 1, R = 2
+FIG7 = ("--k1", "0", "--omega", "1")  # the paper's Fig 7 example: the circle law, k = 1, omega = 1, R = 2
 
 
 def test_cli_roa_json(capsys, tmp_path):
-    code, out, err = run_cli(capsys, "roa", *FIG12, "--method", "lyapunov", "--json", "--plot", str(tmp_path / "e.png"))
+    code, out, err = run_cli(capsys, "roa", *FIG7, "--method", "lyapunov", "--json", "--plot", str(tmp_path / "e.png"))
     obj = json.loads(out)
     assert code == 0
     for key in ("A", "area", "verified", "worst_margin", "pi_roa_radius"):
         assert key in obj
     assert obj["verified"] is True and (tmp_path / "e.png").exists()
-    code, out, _ = run_cli(capsys, "roa", *FIG12, "--method", "manifold", "--json")
+    code, out, _ = run_cli(capsys, "roa", *FIG7, "--method", "manifold", "--json")
     obj = json.loads(out)
     assert obj["closed"] and len(obj["boundary"]) > 100 and obj["pi_roa_radius"] > 1.3
     code, out, _ = run_cli(capsys, "roa", "--method", "lyapunov", "--k1", "1", "--omega", "2", "--kappa", "1", "--json")
@@ -506,7 +506,7 @@ def test_cli_roa_json(capsys, tmp_path):
         (["--compare"], "`--compare` for the spiral law needs `--sweep N`"),
         (["--k1", "1", "--omega", "2", "--sweep", "4", "--method", "manifold"], "`--sweep` only applies"),
         (["--method", "manifold", "--k1", "1", "--omega", "2", "--kappa", "1"], "has no saddle"),
-        ([*FIG12, "--plot", "/nonexistent-dir/a.png"], "does not exist"),
+        ([*FIG7, "--plot", "/nonexistent-dir/a.png"], "does not exist"),
         (["--k1", "1", "--omega", "2", "--sweep", "1"], "`--sweep` must be at least 2"),
         (["--k1", "1", "--omega", "2", "--sweep", "4", "--kappa", "1"], "drop `--kappa`"),
     ],
@@ -518,7 +518,7 @@ def test_cli_roa_bad_input(capsys, argv, message):
 
 def test_cli_roa_compare_and_grid(capsys, circle_reference, farthest_reference):
     """The numbers `herdkit roa --compare` and `--method grid` print, against references computed here."""
-    code, out, _ = run_cli(capsys, "roa", *FIG12, "--compare", "--grid", "80", "--json")
+    code, out, _ = run_cli(capsys, "roa", *FIG7, "--compare", "--grid", "80", "--json")
     obj = json.loads(out)
     c = obj["comparison"]
     assert code == 0

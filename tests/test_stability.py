@@ -181,7 +181,7 @@ def test_paper_trace_formulas_in_the_appendices():
 
 @settings(max_examples=80, deadline=None)
 @given(admissible)
-def test_theorems_6_and_10_stable_for_leader_and_followers(t):
+def test_theorems_6_and_15_stable_for_leader_and_followers(t):
     p, kappa = _admissible_point(t)
     eq = hk.equilibria(p, kappa=kappa)[0]
     s = hk.stability(p, eq)
@@ -258,7 +258,7 @@ def test_simulation_near_the_circle_law_equilibria():
 
 
 def _lone_evader_rhs(k, omega, R, k1, kappa):
-    """Eq. (7) for one evader in the rotating frame, typed out here (not herdkit.dynamics):
+    """Eq. (6) for one evader in the rotating frame, typed out here (not herdkit.dynamics):
     the pursuer sits at (R e^{k1 (r - kappa)}, 0) with r the evader's own radius."""
 
     def rhs(t, y):
@@ -279,7 +279,7 @@ def test_outer_root_attracts_a_lone_evader_when_kappa_is_held_fixed():
     kappa ~ 27 and another equilibrium set (a single root, near r = 61.3), while one that starts on
     r = kappa = 1 goes to the INNER root. Both readings are checked, each against solve_ivp (DOP853,
     rtol 1e-10) on the right-hand side typed out in _lone_evader_rhs, and the roots against brentq on
-    eq. (10) typed out here.
+    eq. (9) typed out here.
     """
     k, omega, R, k1, kappa = 1.0, 2.0, 2.0, 0.1, 1.0
     p = hk.HerdingParams(k, omega, R, k1)
@@ -287,7 +287,7 @@ def test_outer_root_attracts_a_lone_evader_when_kappa_is_held_fixed():
     assert [hk.stability(p, e).kind for e in eqs] == ["stable", "saddle", "stable"]
     inner, middle, outer = eqs
 
-    # reference roots: brentq on g(r) = ln(r^3 + k/omega) - ln r - ln R^2 + 2 k1 (kappa - r) (eq. (10) / r,
+    # reference roots: brentq on g(r) = ln(r^3 + k/omega) - ln r - ln R^2 + 2 k1 (kappa - r) (eq. (9) / r,
     # in logs) on brackets whose end signs are asserted
     def g(r, kap=kappa):
         return math.log(r**3 + k / omega) - math.log(r) - 2 * math.log(R) - 2 * k1 * (r - kap)

@@ -11,7 +11,7 @@ import time
 import numpy as np
 import pytest
 
-pytest.importorskip("distributed")
+import distributed  # noqa: E402,F401  (the dask extra, part of the test extra: a missing one fails, never skips)
 
 import herdkit as hk  # noqa: E402
 from herdkit.cli import main  # noqa: E402

@@ -171,7 +171,7 @@ def test_defaults_are_the_paper_example_everywhere():
     assert hk.HerdingParams() == hk.HerdingParams(1.0, 2.0, 2.0, 1.0) == hk.HerdingParams(**hk.PAPER_EXAMPLE)
     res = hk.basin(grid=4, t_final=50.0)  # used to fail: the default case needs kappa and k1 > 0
     assert res.case == "follower" and res.kappa == hk.DEFAULT_KAPPA == 1.0 and res.params == hk.HerdingParams()
-    # the paper's r* (Fig 5 caption: 0.4458) with kappa = 1 by default
+    # the paper's r* (Fig 8(a) caption: 0.4458) with kappa = 1 by default
     assert f"{hk.equilibria(hk.HerdingParams())[0].r:.4f}" == "0.4458"
     radius = hk.pi_roa_radius(CIRCLE)  # was an AttributeError
     assert radius == hk.pi_roa_radius(hk.leader_ellipse(CIRCLE))
