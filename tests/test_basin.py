@@ -150,7 +150,7 @@ def test_circle_and_farthest_cases():
         ({"case": "follower", "kappa": float("nan")}, "finite"),
         ({"case": "follower", "kappa": -1.0}, "positive"),
         ({"case": "farthest", "kappa": 1.0}, "only applies"),
-        ({"case": "circle"}, "k1 = 0"),
+        ({"case": "circle"}, "`case` circle is the circle law: give `k1` = 0"),
         ({"case": "nope"}, "must be one of"),
         ({"case": "follower", "kappa": 1.0, "workers": 0}, "at least 1"),
     ],

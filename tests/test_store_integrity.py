@@ -199,9 +199,9 @@ def single_npy(store, i, foreign):
 
 
 DAMAGE = [
-    (truncate, 1, r"^it is not a readable \.npz file \(BadZipFile: "),
-    (empty, 2, r"^it is not a readable \.npz file \(EOFError: "),
-    (garbage, 3, r"^it is not a readable \.npz file \("),
+    (truncate, 1, r"^it is not a readable \.npz archive: not a valid zip file \(truncated or overwritten\)$"),
+    (empty, 2, r"^it is not a readable \.npz archive: the file is empty or cut short$"),
+    (garbage, 3, r"^it is not a readable \.npz archive: "),
     (flip_label, 2, r"^its content does not match its embedded checksum"),
     (flip_label_and_checksum, 1, r"^its checksum record checksums/c000001\.sha256 does not match the chunk"),
     (wrong_shape, 3, r"^array 'labels' has shape \(8, 4\), expected \(8, 8\)$"),
@@ -213,7 +213,7 @@ DAMAGE = [
     (edited_record, 3, r"^its checksum record checksums/c000003\.sha256 does not match the chunk"),
     (garbled_record, 2, r"^its checksum record checksums/c000002\.sha256 is not a SHA-256 hex digest$"),
     (previous_format, 1, r"^it has no embedded checksum \(written by the previous store format"),
-    (pickled, 2, r"^it is not a readable \.npz file \(ValueError: Object arrays cannot be loaded"),
+    (pickled, 2, r"^it is not a readable \.npz archive: it holds pickled objects, which herdkit never writes$"),
     (single_npy, 3, r"^it is a single \.npy array, not a chunk's \.npz archive$"),
 ]
 
@@ -333,7 +333,7 @@ def test_cli_basin_resume_recomputes_a_garbage_tile(store, foreign, reference, t
     err = capsys.readouterr().err
     assert "Traceback" not in err
     assert err.count("cannot be reused") == 1
-    assert "stored chunk 3 (c000003.npz) cannot be reused, it is not a readable .npz file" in err
+    assert "stored chunk 3 (c000003.npz) cannot be reused, it is not a readable .npz archive:" in err
     assert_same_map(BasinResult.load(out), reference)
 
 

@@ -13,7 +13,14 @@ import numpy as np
 
 from ._version import __version__
 
-__all__ = ["check_writable", "save_npz_with_sidecar", "sidecar_path", "current_command", "atomic_write"]
+__all__ = [
+    "check_path_name",
+    "check_writable",
+    "save_npz_with_sidecar",
+    "sidecar_path",
+    "current_command",
+    "atomic_write",
+]
 
 
 def sidecar_path(path: str | os.PathLike) -> Path:
@@ -26,13 +33,40 @@ def current_command() -> str:
     return " ".join([Path(sys.argv[0]).name, *sys.argv[1:]]) if sys.argv and sys.argv[0] else "python"
 
 
+def _limit(folder: Path, name: str, default: int) -> int:
+    try:
+        return int(os.pathconf(folder if folder.is_dir() else Path("."), name))
+    except (OSError, ValueError):
+        return default
+
+
+def check_path_name(path: str | os.PathLike, *, argument: str) -> Path:
+    """Refuse a path the file system cannot hold (a component longer than NAME_MAX, the whole longer
+    than PATH_MAX), before anything touches it: ``stat`` itself would fail on it."""
+    p = Path(path)
+    if "\x00" in str(p):
+        raise ValueError(f"`{argument}` contains a NUL character; give a plain file name.")
+    folder = p.parent if str(p.parent) else Path(".")
+    name_max = _limit(folder, "PC_NAME_MAX", 255)
+    for part in p.parts:
+        if len(os.fsencode(part)) > name_max:
+            raise ValueError(
+                f"`{argument}`: the name {part[:24]!r}... is {len(os.fsencode(part))} bytes long, more than the "
+                f"{name_max} this file system allows; give a shorter name."
+            )
+    path_max = _limit(folder, "PC_PATH_MAX", 4096)
+    if len(os.fsencode(str(p.absolute()))) >= path_max:
+        raise ValueError(f"`{argument}`: the path is longer than the {path_max} bytes this system allows; give a shorter one.")
+    return p
+
+
 def check_writable(path: str | os.PathLike, *, argument: str, suffixes: tuple[str, ...]) -> Path:
     """Check before any work that ``path`` can be written; raise ValueError naming ``argument``.
 
     The check creates and removes a temporary file in the target folder, which is
     what writing will need (permission bits alone say nothing for root).
     """
-    p = Path(path)
+    p = check_path_name(path, argument=argument)
     if p.suffix.lower() not in suffixes:
         raise ValueError(f"`{argument}` must end in {' or '.join(suffixes)}, got {str(p)!r}.")
     if p.is_dir():

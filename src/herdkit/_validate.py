@@ -24,6 +24,8 @@ __all__ = [
     "RTOL_MAX",
     "MAX_MEMORY",
     "refuse_overflow",
+    "params_text",
+    "at_params",
 ]
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -96,6 +98,18 @@ def tolerances(rtol: Any, atol: Any) -> tuple[float, float]:
     return r, a
 
 
+def params_text(params: Any) -> str:
+    """``"`k` = 1, `omega` = 2, `R` = 2, `k1` = 1"``: the parameters as a message names them (the command
+    line turns each name into its option)."""
+    return ", ".join(f"`{k}` = {v:g}" for k, v in params.to_dict().items())
+
+
+def at_params(message: str, params: Any) -> str:
+    """``message`` (one sentence) with the parameters it is about appended before its full stop."""
+    body = message[:-1] if message.endswith(".") else message
+    return f"{body} at {params_text(params)}."
+
+
 def refuse_overflow(func: F) -> F:
     """Turn floating-point overflow, division by zero and invalid operations inside ``func`` into one sentence.
 
@@ -112,12 +126,10 @@ def refuse_overflow(func: F) -> F:
                 return func(*args, **kwargs)
         except (OverflowError, ZeroDivisionError, FloatingPointError) as exc:
             params = next((a for a in args if hasattr(a, "to_dict") and hasattr(a, "k1")), None)
-            at = ""
-            if params is not None:
-                at = " at " + ", ".join(f"{k} = {v:g}" for k, v in params.to_dict().items())
+            at = "" if params is None else " at " + params_text(params)
             what = {OverflowError: "overflows", ZeroDivisionError: "divides by zero"}.get(type(exc), "leaves the double range")
             raise ValueError(
-                f"the arithmetic of {func.__name__} {what} in double precision{at}; choose less extreme values "
+                f"the computation {what} in double precision{at}; choose less extreme values "
                 f"(the model depends only on k/(omega R^3), k1 R and kappa/R)."
             ) from None
 

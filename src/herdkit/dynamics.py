@@ -79,8 +79,10 @@ def rhs_uv(uv: ArrayLike, params: HerdingParams, kappa: float, leader: int = 0) 
     w = np.asarray(uv, dtype=float)
     u, v = w[..., 0], w[..., 1]
     r0 = np.hypot(u[..., leader], v[..., leader])
-    rp = pursuer_radius_kernel(r0, params.R, params.k1, kappa)[..., None]
-    du, dv = uv_velocity_kernel(u, v, rp, params.k, params.omega)
+    # far away d² may overflow to inf and the repulsion to 0, which is its limit: no warning
+    with np.errstate(over="ignore"):
+        rp = pursuer_radius_kernel(r0, params.R, params.k1, kappa)[..., None]
+        du, dv = uv_velocity_kernel(u, v, rp, params.k, params.omega)
     return np.stack([du, dv], axis=-1)
 
 

@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from ._validate import positive, refuse_overflow
+from ._validate import at_params, positive, refuse_overflow
 from .params import DEFAULT_KAPPA, HerdingParams, check_spiral_length
 
 __all__ = [
@@ -440,13 +440,13 @@ def spiral_roots(params: HerdingParams, kappa: float | None = None) -> list[tupl
     while g(lo) <= 0.0:  # g → +∞ as r → 0+
         lo /= 2.0
         if lo < 1e-280:
-            raise ValueError("the smallest root of eq. (9) is below 1e-280; rescale k, omega and R.")
+            raise ValueError(at_params("the smallest root of eq. (9) is below 1e-280; choose less extreme values", params))
     hi = 2.0 * max([*crit, R, q ** (1.0 / 3.0), 1.0])
     if k1 > 0.0:
         while g(hi) >= 0.0:  # g → −∞ as r → ∞ when k1 > 0
             hi *= 2.0
             if hi > 1e280:
-                raise ValueError("the largest root of eq. (9) is above 1e280; rescale k, omega and R or increase k1.")
+                raise ValueError(at_params("the largest root of eq. (9) is above 1e280; choose less extreme values", params))
     nodes = [lo, *crit, hi]
     values = [g(x) for x in nodes]
     roots: list[tuple[float, int]] = []

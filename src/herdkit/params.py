@@ -203,7 +203,8 @@ def check_atol(atol: float, **distances: float) -> None:
         if not atol < d:
             raise ValueError(
                 f"`atol` = {atol:g} must be smaller than `{name}` = {d:g}: an absolute error that large cannot "
-                f"tell the two sides of that distance apart; give a smaller atol."
+                f"tell the two sides of that distance apart; give a smaller `atol` (the default distances are "
+                f"1e-3 `R`)."
             )
 
 
@@ -212,6 +213,6 @@ def check_spiral_length(params: HerdingParams, name: str, length: float) -> None
     if params.k1 > 0.0 and params.k1 * float(length) > MAX_GAIN_LENGTH:
         raise ValueError(
             f"`{name}` = {float(length):g} is beyond what double precision resolves for the spiral law with "
-            f"k1 = {params.k1:g}: the pursuer radius R e^(k1 (r0 - kappa)) needs k1 times that length below "
-            f"{MAX_GAIN_LENGTH:.3g}; give {name} below {MAX_GAIN_LENGTH / params.k1:.3g}."
+            f"`k1` = {params.k1:g}: the pursuer radius R e^(k1 (r0 - kappa)) needs k1 times that length below "
+            f"{MAX_GAIN_LENGTH:.3g}; give `{name}` below {MAX_GAIN_LENGTH / params.k1:.3g} or a smaller `k1`."
         )

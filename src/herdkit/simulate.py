@@ -21,6 +21,7 @@ from .params import (
     as_flock,
     check_atol,
     check_collision_distance,
+    check_spiral_length,
     default_collision_distance,
     default_escape_radius,
     kappa_of,
@@ -51,7 +52,7 @@ keeps fewer than four digits of the angle ωt, so the pursuer's position is nois
 _METHODS = {"DOP853": DOP853, "RK45": RK45, "RK23": RK23, "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
 
 
-def check_simulation_size(n_evaders: int, n_samples: int) -> None:
+def check_simulation_size(n_evaders: int, n_samples: int, name: str = "evaders") -> None:
     """Refuse a run whose outputs and solver state would not fit in :data:`MAX_MEMORY`.
 
     The state has 2n + 1 components (positions and the pursuer's path length); the
@@ -61,7 +62,7 @@ def check_simulation_size(n_evaders: int, n_samples: int) -> None:
     need = 8.0 * (2.0 * n_evaders + 1.0) * (4.0 * n_samples + 40.0)
     if need > MAX_MEMORY:
         raise ValueError(
-            f"`evaders`: {n_evaders} evaders with {n_samples} output samples would need about "
+            f"`{name}`: {n_evaders} evaders with {n_samples} output samples would need about "
             f"{need / 1024**3:.3g} GiB, more than the {MAX_MEMORY / 1024**3:.0f} GiB allowed; ask for fewer samples "
             f"(`t_eval`), or use herdkit.engine.simulate_flock, which keeps or streams a subset."
         )
@@ -94,10 +95,10 @@ def escape_bound(params: HerdingParams, evaders: ArrayLike, escape_radius: float
     if bound > largest:
         given = "the default escape radius 10 max(R, r_i(0))" if escape_radius is None else "`escape_radius`"
         fix = (f"give `escape_radius` of at most {largest:.6g}" if largest > r_max
-               else "give a smaller R or k1")
+               else "give a smaller `R` or `k1`")
         raise ValueError(
-            f"{given} = {bound:g} would make the pursuer radius R e^(k1 (r0 - kappa)) overflow (k1 = {params.k1:g}, "
-            f"R = {params.R:g}); {fix}."
+            f"{given} = {bound:g} would make the pursuer radius R e^(k1 (r0 - kappa)) overflow (`k1` = {params.k1:g}, "
+            f"`R` = {params.R:g}); {fix}."
         )
     return bound, "escape-radius"
 
@@ -193,7 +194,7 @@ def simulate(
         raise ValueError(
             f"`t_final` = {t_final:g} is beyond what double precision resolves at omega = {params.omega:g}: the "
             f"pursuer's angle omega*t would reach {params.omega * t_final:.3g} rad (at most {MAX_PHASE:.3g}); give a "
-            f"t_final of at most {MAX_PHASE / params.omega:.3g}."
+            f"`t_final` of at most {MAX_PHASE / params.omega:.3g} or a smaller `omega`."
         )
     if frame not in ("uv", "xy"):
         raise ValueError(f"`frame` must be 'uv' or 'xy', got {frame!r}.")
@@ -227,6 +228,7 @@ def simulate(
     check_simulation_size(n, samples.size)
     leader = leader_of(flock)
     kappa = kappa_of(flock)
+    check_spiral_length(params, "evaders", kappa)
     d0 = np.hypot(flock[:, 0] - params.R, flock[:, 1])
     if np.any(d0 <= delta):
         i = int(np.argmin(d0))
@@ -311,10 +313,17 @@ def simulate(
                     break
                 if seg.outcome == "budget":
                     status = Status.MAX_STEPS
-                    message = (
-                        f"The step budget max_steps = {max_steps} ran out at t = {seg.t_last:g} of t_final = "
-                        f"{t_final:g}; raise max_steps or shorten t_final."
-                    )
+                    if seg.projected:
+                        message = (
+                            f"Stopped at t = {seg.t_last:g} of t_final = {t_final:g}: at its recent step size the run "
+                            f"needs about {seg.projected:.3g} more steps, far more than the step budget max_steps = "
+                            f"{max_steps} leaves; raise max_steps or shorten t_final."
+                        )
+                    else:
+                        message = (
+                            f"The step budget max_steps = {max_steps} ran out at t = {seg.t_last:g} of t_final = "
+                            f"{t_final:g}; raise max_steps or shorten t_final."
+                        )
                     break
                 if seg.outcome == "done":
                     break
@@ -409,10 +418,18 @@ def simulate(
     )
 
 
+_WARMUP_STEPS = 500
+_PROJECT_EVERY = 100
+_PROJECT_MARGIN = 20.0
+"""After 500 steps, every 100 steps: a run whose remaining steps at the recent mean step size exceed
+20 times the remaining budget stops at once (status MAX_STEPS, with the estimate) instead of
+spending the whole budget; steps would have to grow twentyfold on average for it to finish."""
+
+
 class _Segment:
     """What :func:`_integrate` returns: samples, and how and where the segment ended."""
 
-    __slots__ = ("t", "y", "outcome", "event", "t_event", "y_event", "t_last", "message", "nfev", "steps")
+    __slots__ = ("t", "y", "outcome", "event", "t_event", "y_event", "t_last", "message", "nfev", "steps", "projected")
 
     def __init__(self, **kw):
         for k in self.__slots__:
@@ -463,9 +480,20 @@ def _integrate(solver_cls, fun, t0, y0, t_bound, grid, events, directions, *, rt
     g = [e(t0, y0) for e in events]
     i_out = 0
     t_reported = t0
+    t_window = t0
     while True:
         if steps >= steps_left:
             return done("budget", float(solver.t))
+        if steps >= _WARMUP_STEPS and steps % _PROJECT_EVERY == 0:
+            # Far beyond the budget at the recent step size: stop now rather than spend it all.
+            recent = (float(solver.t) - t_window) / _PROJECT_EVERY
+            t_window = float(solver.t)
+            if recent > 0.0:
+                projected = (t_bound - float(solver.t)) / recent
+                if projected > _PROJECT_MARGIN * (steps_left - steps):
+                    return done("budget", float(solver.t), projected=projected)
+        elif steps % _PROJECT_EVERY == 0:
+            t_window = float(solver.t)
         msg = solver.step()
         steps += 1
         if solver.status == "failed":

@@ -59,7 +59,9 @@ def as_option_message(message: str, names: dict[str, str], aliases: dict[str, st
 
     def sub(m: re.Match) -> str:
         name = m.group(1)
-        return f"`{table[name]}`" if name in table else m.group(0)
+        if name in table:
+            return f"`{table[name]}`"
+        return name.replace("_", " ")  # a library name that is no option of this command: plain words
 
     return _NAME.sub(sub, message)
 

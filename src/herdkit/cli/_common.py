@@ -41,9 +41,10 @@ class HerdkitParser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         msg = message[0].upper() + message[1:] if message else message
-        if not msg.endswith("."):
-            msg += "."
-        self.exit(2, f"{self.prog}: error: {msg}\n")
+        msg = msg.rstrip(".")
+        if "--" not in msg:  # e.g. an extra value: point at the usage
+            msg += f" (see {self.prog} --help)"
+        self.exit(2, f"{self.prog}: error: {msg}.\n")
 
 
 def real(text: str) -> float:

@@ -80,12 +80,11 @@ def run(args: argparse.Namespace) -> int:
         args.kappa = DEFAULT_KAPPA
     if args.compare and spiral and args.sweep is None:
         raise ValueError("`--compare` for the spiral law needs `--sweep N` (the union of ellipses against the brute-force S).")
+    notes: list[str] = []  # printed on stderr after the result, so an error is always the only line
     if args.kappa is not None and spiral:
-        c = lyap.kappa_upper_bound(params) if 2 * params.k1**2 * params.R**2 > 1 else math.inf
+        c = lyap.kappa_upper_bound(params) if lyap.has_kappa_bound(params) else math.inf
         if args.kappa > c:
-            sys.stderr.write(
-                f"herdkit roa: note: kappa = {args.kappa:g} exceeds c = {c:.6g}, outside the paper's conditions; analysing anyway.\n"
-            )
+            notes.append(f"note: kappa = {args.kappa:g} exceeds c = {c:.6g}, outside the paper's conditions; analysed anyway.")
     if args.plot is not None:
         check_writable(args.plot, argument="--plot", suffixes=PLOT_SUFFIXES)
 
@@ -100,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
         ell = lyap.leader_ellipse(params, args.kappa)
         out.update(ell.to_dict())
         if not ell.verified or ell.extra.get("fallback"):
-            sys.stderr.write(f"herdkit roa: warning: {ell.message}\n")
+            notes.append(f"warning: {ell.message}")
         plot_kw["ellipse"] = ell
         if not spiral:
             out["pi_roa_radius"] = lyap.pi_roa_radius(ell)
@@ -121,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
         extent = None
         if spiral:
             # the brute-force S of paper Fig 2: each grid point is the farthest evader, kappa = its radius
-            half = lyap.kappa_upper_bound(params) if 2 * params.k1**2 * params.R**2 > 1 else params.R
+            half = lyap.kappa_upper_bound(params) if lyap.has_kappa_bound(params) else params.R
             extent = (-half, half, -half, half)
         result = basin(params, case, grid=args.grid, t_final=args.t_final, extent=extent)
         out.update({k: v for k, v in result.summary().items() if k not in ("params",)})
@@ -150,6 +149,8 @@ def run(args: argparse.Namespace) -> int:
         emit_json(out)
     else:
         _print_human(out, args)
+    for note in notes:
+        sys.stderr.write(f"herdkit roa: {note}\n")
     return 0
 
 

@@ -45,6 +45,8 @@ def register(sub) -> None:
     p.add_argument("--atol", type=positive_real, default=1e-12, help="absolute tolerance (default 1e-12)")
     p.add_argument("--method", default="DOP853", help="solve_ivp method (default DOP853)")
     p.add_argument("--escape-radius", type=positive_real, default=None, help="spiral law: escape bound (default 10 max(R, r_i(0)))")
+    p.add_argument("--collision-distance", type=positive_real, default=None,
+                   help="closer than this to the pursuer counts as collided (default 1e-3 R)")
     p.add_argument("--stop-on-escape", action="store_true", help="stop at the first escape")
     p.add_argument("--max-steps", type=positive_int, default=DEFAULT_MAX_STEPS,
                    help=f"step budget; a run that spends it stops with status max_steps (default {DEFAULT_MAX_STEPS})")
@@ -60,9 +62,11 @@ def register(sub) -> None:
 def read_evaders_csv(path: Path) -> np.ndarray:
     """Rows of ``x,y``; blank lines and ``#`` comments skipped; one ``x,y`` header allowed."""
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ValueError(f"`--evaders-file`: cannot read {str(path)!r} ({exc.strerror}).") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"`--evaders-file` {str(path)!r} is not a text (UTF-8) CSV file of x,y rows.") from None
     rows: list[tuple[float, float]] = []
     for lineno, row in enumerate(csv.reader(text.splitlines()), start=1):
         if not row or not "".join(row).strip() or row[0].lstrip().startswith("#"):
@@ -114,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     if args.seed is not None and args.seed < 0:
         raise ValueError(f"`--seed` must be zero or positive, got {args.seed}.")
     if args.random is not None:  # before drawing the flock: its size alone may not fit
-        check_simulation_size(args.random, args.samples)
+        check_simulation_size(args.random, args.samples, name="random")
     flock = flock_from_args(args)
     check_simulation_size(len(flock), args.samples)
     if args.out is not None:
@@ -141,6 +145,7 @@ def run(args: argparse.Namespace) -> int:
         atol=args.atol,
         method=args.method,
         escape_radius=args.escape_radius,
+        collision_distance=args.collision_distance,
         stop_on_escape=args.stop_on_escape,
         max_steps=args.max_steps,
         progress=not args.no_progress,

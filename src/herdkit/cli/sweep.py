@@ -11,7 +11,7 @@ import math
 import sys
 from pathlib import Path
 
-from .._io import check_writable
+from .._io import check_path_name, check_writable
 from ..params import DEFAULT_KAPPA, PAPER_EXAMPLE
 from ._common import emit_json, positive_int, positive_real, real
 
@@ -151,7 +151,8 @@ def register(sub) -> None:
     o.add_argument("--json", action="store_true", help="print one JSON object (rows and run report) on stdout")
     o.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     add_scale_arguments(p)
-    p.set_defaults(run=run)
+    p.set_defaults(run=run, option_aliases={"grid": "--basin-grid", "extent": "--basin-extent",
+                                            "basin_grid": "--basin-grid", "basin_extent": "--basin-extent"})
 
 
 def _print_table(res, out) -> None:
@@ -190,7 +191,7 @@ def run(args: argparse.Namespace) -> int:
         check_plottable(swept)
         if args.plot.suffix.lower() in PLOT_SUFFIXES:
             check_writable(args.plot, argument="--plot", suffixes=PLOT_SUFFIXES)
-        elif args.plot.exists() and not args.plot.is_dir():
+        elif check_path_name(args.plot, argument="--plot").exists() and not args.plot.is_dir():
             raise ValueError(f"`--plot` {str(args.plot)!r} is a file; give F.png/.svg/.pdf or a folder.")
     table = args.table
     if table is None and args.out is not None:

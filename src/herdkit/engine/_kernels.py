@@ -56,12 +56,14 @@ ESCAPE_BOUND_ONLY = 0  # r >= escape_radius (documented bound)
 ESCAPE_OUTSIDE_FIXED = 1  # r >= rp_fixed: circle-law proof
 ESCAPE_OUTSIDE_TABLE = 2  # r >= max_{s>=t} r_p(s): follower proof
 
-_jit = numba.njit(cache=True, nogil=True)
-_pjit = numba.njit(cache=True, nogil=True, parallel=True)
-_ijit = numba.njit(cache=True, nogil=True, inline="always")
+# error_model="numpy": a division by zero gives inf/NaN, which every step checks (isfinite),
+# instead of raising ZeroDivisionError out of compiled (and parallel) code.
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+_pjit = numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
+_ijit = numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
 
-_pursuer_radius = numba.njit(cache=True, inline="always")(dynamics.pursuer_radius_kernel)
-_uv_velocity = numba.njit(cache=True, inline="always")(dynamics.uv_velocity_kernel)
+_pursuer_radius = numba.njit(cache=True, inline="always", error_model="numpy")(dynamics.pursuer_radius_kernel)
+_uv_velocity = numba.njit(cache=True, inline="always", error_model="numpy")(dynamics.uv_velocity_kernel)
 
 
 @_ijit
@@ -327,6 +329,9 @@ def lyapunov(j11, j12, j21, j22):
     #   2 j12 p12 + 2 j22 p22            = -1
     a = np.array([[2 * j11, 2 * j21, 0.0], [j12, j11 + j22, j21], [0.0, 2 * j12, 2 * j22]])
     b = np.array([-1.0, 0.0, -1.0])
+    det = (a[0, 0] * (a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1]) - a[0, 1] * (a[1, 0] * a[2, 2] - a[1, 2] * a[2, 0]))
+    if det == 0.0 or not math.isfinite(det):  # singular: no P (the caller then refuses to certify)
+        return math.nan, math.nan, math.nan
     x = np.linalg.solve(a, b)
     return x[0], x[1], x[2]
 

@@ -46,6 +46,9 @@ N_ANGLES = 48
 """Points per level at which V̇ < 0 is checked."""
 DEFAULT_CHUNK = 1 << 15
 """Trajectories per compiled call; the progress callback runs between chunks."""
+LEADER_MAX_STEPS = 5_000_000
+"""Step budget of the leader's table integration (a few seconds); a leader that spends it
+ends the table there (``t_valid``), so its followers are undecided from then on."""
 TABLE_DT = 2.0**-10
 """Spacing of the leader table, at which its Hermite interpolation error bound is measured (< 1e-11)."""
 MAX_TABLE_SAMPLES = 2**20
@@ -298,7 +301,7 @@ def leader_table(
         esc = min(esc, params.R)
     m = own_model(params)
     out = np.empty((n, 1, 2))
-    status, t_ev, t_esc, _, n_rhs = K.solve_outputs(u0, v0, kappa, grid, math.inf, rtol, atol, 50_000_000, m, delta,
+    status, t_ev, t_esc, _, n_rhs = K.solve_outputs(u0, v0, kappa, grid, math.inf, rtol, atol, LEADER_MAX_STEPS, m, delta,
                                                     esc, out, 0)
     t_valid = t_final
     if status != K.T_FINAL:

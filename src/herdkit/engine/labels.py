@@ -212,7 +212,11 @@ def _certified(params: HerdingParams, targets: Sequence[Any], make: Callable[[fl
     out = []
     for t in targets:
         u, v, claimed = _guess(t)
-        tgt = make(u, v)
+        try:
+            tgt = make(u, v)
+        except ValueError:  # Newton finds no equilibrium of the compiled field there: never settle there
+            out.append(Target(u, v, False, math.nan))
+            continue
         if not claimed and tgt.stable:
             # the caller says unstable; never settle there
             tgt = Target(tgt.u, tgt.v, False, tgt.pursuer_radius, tol=tgt.tol)

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterable
 
+from .._io import check_path_name
 from . import FIGURES
 from ._common import quality_of
 
@@ -51,7 +52,7 @@ def parse_only(only: str | Iterable[str] | None) -> list[str]:
 
 def check_output_dir(out: str | os.PathLike, *, force: bool) -> Path:
     """Refuse an output that is a file, a non-empty folder (unless ``force``) or in a missing/unwritable folder."""
-    out = Path(out)
+    out = check_path_name(out, argument="--out")
     if out.exists() and not out.is_dir():
         raise ValueError(f"`--out` {str(out)!r} is a file; give a folder.")
     if out.is_dir() and any(out.iterdir()) and not force:

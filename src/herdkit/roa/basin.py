@@ -337,9 +337,9 @@ def check_basin_arguments(params, case, *, kappa, psi0, grid, extent, t_final, r
     if case not in CASES:
         raise ValueError(f"`case` must be one of {', '.join(CASES)}, got {case!r}.")
     if case == "circle" and not params.is_circle_law:
-        raise ValueError(f"the circle case is the circle law: give k1 = 0 (got k1 = {params.k1:g}).")
+        raise ValueError(f"`case` circle is the circle law: give `k1` = 0 (got k1 = {params.k1:g}).")
     if case != "circle" and params.is_circle_law:
-        raise ValueError(f"the {case} case needs the spiral law (k1 > 0); for k1 = 0 use case 'circle'.")
+        raise ValueError(f"`case` {case} needs the spiral law (`k1` > 0); for k1 = 0 use `case` circle.")
     n = check_grid(grid)
     ext = check_extent((-params.R, params.R, -params.R, params.R) if extent is None else extent)
     t_final = positive("t_final", t_final)
@@ -347,6 +347,12 @@ def check_basin_arguments(params, case, *, kappa, psi0, grid, extent, t_final, r
     if case == "follower":
         kappa = DEFAULT_KAPPA if kappa is None else positive("kappa", kappa)
         psi0 = _finite("psi0", psi0)
+        gap = math.hypot(kappa * math.cos(psi0) - params.R, kappa * math.sin(psi0))
+        if gap <= check_collision_distance(params, collision_distance):
+            raise ValueError(
+                f"the leader starts at the pursuer's start (R, 0) = ({params.R:g}, 0) (`kappa` = {kappa:g}, "
+                f"`psi0` = {psi0:g}), where the model is singular; move it away."
+            )
     else:
         if kappa is not None:
             raise ValueError(f"`kappa` only applies to the follower case; in the {case} case "

@@ -46,7 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import solve_continuous_lyapunov
 from scipy.optimize import minimize
 
-from .._validate import integer, refuse_overflow
+from .._validate import at_params, integer, refuse_overflow
 
 __all__ = ["LyapunovEllipse", "optimise_ellipse", "ellipse_boundary", "vdot_relative"]
 
@@ -389,7 +389,7 @@ def _stable_equilibria(params, kappa):
             f"conditions that fail: {', '.join(failing)}" if failing else "every equilibrium is unstable"
         )
         law = "circle law" if params.is_circle_law else f"spiral law at kappa = {kappa:g}"
-        raise ValueError(f"the {law} has no stable equilibrium for these parameters ({why}).")
+        raise ValueError(at_params(f"the {law} has no stable equilibrium ({why})", params))
     return stable, report.equilibria
 
 
@@ -418,7 +418,12 @@ def leader_ellipse(params, kappa: float | None = None, *, equilibrium_index: int
     # the ellipse may contain neither another equilibrium nor the pursuer's singular point
     others = [e.uv for e in every if abs(e.r - eq.r) > 1e-12 * max(1.0, eq.r)]
     exclude = np.vstack([np.reshape(others, (-1, 2)), pursuer_singular_points(params, kappa)])
-    ell = optimise_ellipse(f, eq.uv, J, exclude=exclude, **options)
+    try:
+        ell = optimise_ellipse(f, eq.uv, J, exclude=exclude, **options)
+    except ValueError as exc:
+        if "`" in str(exc):  # an option's own check: as it is
+            raise
+        raise ValueError(at_params(str(exc), params)) from None
     extra = {**ell.extra, "equilibrium": {"r": eq.r, "psi": eq.psi, "u": eq.u, "v": eq.v, "pursuer_radius": eq.pursuer_radius}}
     if kappa is not None and not params.is_circle_law:
         extra["kappa"] = float(kappa)
@@ -516,15 +521,28 @@ class KappaSweep:
         }
 
 
+def _log_spiral_gain(params) -> float:
+    """ln(2 k1² R²), computed in logarithms (no overflow for any finite k1, R)."""
+    return math.log(2.0) + 2.0 * math.log(params.k1) + 2.0 * math.log(params.R)
+
+
+def has_kappa_bound(params) -> bool:
+    """True when the paper's κ bound exists: the spiral law with 2k1²R² > 1."""
+    return not params.is_circle_law and _log_spiral_gain(params) > 0.0
+
+
 @refuse_overflow
 def kappa_upper_bound(params) -> float:
     """c = ln(2k1²R²)/(2k1), the paper's bound on κ; requires 2k1²R² > 1."""
     if params.is_circle_law:
-        raise ValueError("the κ bound ln(2 k1^2 R^2)/(2 k1) needs the spiral law (k1 > 0).")
-    g = 2.0 * params.k1**2 * params.R**2
-    if g <= 1.0:
-        raise ValueError(f"2 k1^2 R^2 = {g:g} must exceed 1 for the κ bound ln(2 k1^2 R^2)/(2 k1) to be positive.")
-    return math.log(g) / (2.0 * params.k1)
+        raise ValueError("the κ bound ln(2 k1^2 R^2)/(2 k1) needs the spiral law (`k1` > 0).")
+    log_g = _log_spiral_gain(params)
+    if log_g <= 0.0:
+        raise ValueError(
+            f"2 k1^2 R^2 = {math.exp(log_g):g} must exceed 1 for the κ bound ln(2 k1^2 R^2)/(2 k1) to be positive "
+            f"(`k1` = {params.k1:g}, `R` = {params.R:g})."
+        )
+    return log_g / (2.0 * params.k1)
 
 
 @refuse_overflow

@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
-from .._validate import refuse_overflow
+from .._validate import at_params, params_text, refuse_overflow
 
 __all__ = [
     "pursuer_singular_points",
@@ -229,6 +229,15 @@ def stable_manifold(
 
 
 def _basin_from_saddle(params, kappa, saddle_eq, stable_eq, **options) -> ExactBasin:
+    try:
+        return _trace_basin(params, kappa, saddle_eq, stable_eq, **options)
+    except ValueError as exc:
+        if "`" in str(exc):  # names its own argument already
+            raise
+        raise ValueError(at_params(str(exc), params)) from None
+
+
+def _trace_basin(params, kappa, saddle_eq, stable_eq, **options) -> ExactBasin:
     from ..dynamics import pursuer_radius
     from ..stability import numeric_jacobian
     from .lyapunov import leader_field
@@ -278,11 +287,12 @@ def circle_basin_boundary(params, **options) -> ExactBasin:
     from ..equilibria import equilibrium_report
 
     if not params.is_circle_law:
-        raise ValueError("`params` must be the circle law (k1 = 0); for k1 > 0 use leader_basin_boundary(params, kappa).")
+        raise ValueError("`params` must be the circle law (`k1` = 0); for k1 > 0 use leader_basin_boundary(params, kappa).")
     report = equilibrium_report(params)
     labels = {eq.label: eq for eq in report.equilibria}
     if "r_s1" not in labels or "r_s2" not in labels:
-        raise ValueError(f"the circle law has no saddle and stable equilibrium here ({report.reason}).")
+        raise ValueError(at_params(f"the circle law has no saddle and stable equilibrium ({report.reason.rstrip('.')})",
+                                   params))
     return _basin_from_saddle(params, None, labels["r_s1"], labels["r_s2"], **options)
 
 
@@ -304,7 +314,7 @@ def leader_basin_boundary(params, kappa: float, **options) -> ExactBasin:
     stables = [eq for eq, kd in zip(eqs, kinds) if kd == "stable"]
     if not saddles or not stables:
         raise ValueError(
-            f"the farthest evader's system at kappa = {kappa:g} has no saddle with a stable partner "
+            f"the farthest evader's system at `kappa` = {kappa:g} ({params_text(params)}) has no saddle with a stable partner "
             f"(equilibria: {', '.join(f'r = {eq.r:.6g} {kd}' for eq, kd in zip(eqs, kinds)) or 'none'}); "
             "there is no stable manifold to follow."
         )

@@ -53,6 +53,8 @@ THEORY_COLUMNS = ("n_equilibria", "r_star", "R_star", "psi_star", "kind", "rate"
 BASIN_COLUMNS = ("basin_fraction", "basin_area", "basin_undecided")
 ELLIPSE_COLUMNS = ("ellipse_area", "ellipse_verified", "pi_roa_radius")
 STRING_COLUMNS = ("kind", "note")
+MAX_POINTS = 1_000_000
+"""Largest sweep (all axes' product): refused up front beyond it, before any array is built."""
 BOOL_COLUMNS = ("spiral_gain", "kappa_bound", "circle_existence", "conditions_hold", "ellipse_verified")
 
 
@@ -70,6 +72,8 @@ def parse_grid(text: str, name: str = "value") -> np.ndarray:
             raise ValueError(f"`{name}` {text!r}: START:STOP:N needs N ≥ 2 points (or N = 1 with START = STOP).")
         if not (math.isfinite(a) and math.isfinite(b)):
             raise ValueError(f"`{name}` {text!r}: START and STOP must be finite.")
+        if n > MAX_POINTS:
+            raise ValueError(f"`{name}` {text!r}: N = {n} points is more than a sweep takes ({MAX_POINTS}); give fewer.")
         return np.linspace(a, b, n)
     if _LIST.match(text):
         vals = np.array([float(v) for v in text.split(",")])
@@ -108,15 +112,24 @@ def evaluate_point(params: HerdingParams, kappa: float | None, opts: dict, threa
     out.update(kind="", note="")
     notes = []
     kap = None if params.is_circle_law else kappa
-    conds = conditions(params, kap)
+    try:  # a point the theory refuses (e.g. beyond double precision) is a note, not a failed chunk
+        conds = conditions(params, kap)
+        eqs = equilibria(params, kap)
+        stabs = [stability(params, e) for e in eqs]
+    except ValueError as exc:
+        out["note"] = f"theory: {exc}"
+        for c in BASIN_COLUMNS + ELLIPSE_COLUMNS:
+            out[c] = False if c in BOOL_COLUMNS else nan
+        for name in ("spiral_gain", "kappa_bound", "circle_existence", "conditions_hold"):
+            out[name] = False
+        out["n_equilibria"] = 0
+        return out
     for name in ("spiral_gain", "kappa_bound", "circle_existence"):
         out[name] = bool(conds[name].holds)
     out["conditions_hold"] = all(c.holds for c in conds.values() if c.applies)
-    eqs = equilibria(params, kap)
     out["n_equilibria"] = len(eqs)
     chosen = None
     if eqs:
-        stabs = [stability(params, e) for e in eqs]
         stable = [i for i, s in enumerate(stabs) if s.kind == "stable"]
         i = stable[0] if stable else 0
         chosen, st = eqs[i], stabs[i]
@@ -299,6 +312,12 @@ def sweep_job(
         axes[name] = _axis(name, value)
     if kappa is None and _circle_only(axes["k1"]):
         axes["kappa"] = np.array([math.nan])  # the circle law has no kappa
+    total = math.prod(len(axes[a]) for a in AXES)
+    if total > MAX_POINTS:
+        raise ValueError(
+            f"the sweep has {total} points ({' x '.join(str(len(axes[a])) for a in AXES)} over k, omega, R, k1, kappa), "
+            f"more than the {MAX_POINTS} allowed; give shorter axes."
+        )
     mesh = np.meshgrid(*(axes[a] for a in AXES), indexing="ij")
     points = np.stack([m.ravel() for m in mesh], axis=-1)
     for p in points:

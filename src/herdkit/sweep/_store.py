@@ -50,7 +50,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .._io import atomic_write, current_command
+from .._io import atomic_write, check_path_name, current_command
 from .._version import __version__
 
 __all__ = ["ChunkStore", "ChunkError", "chunk_checksum", "spec_hash", "STORE_FORMAT"]
@@ -70,6 +70,23 @@ _HEX64 = re.compile(r"^[0-9a-f]{64}$")
 # RuntimeError/NotImplementedError (zip flags claiming encryption or an unknown
 # compression) and MemoryError (a header claiming a huge array).
 _READ_ERRORS = (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError, KeyError, RuntimeError, MemoryError)
+
+
+def _read_error_reason(exc: BaseException) -> str:
+    """What a failure to load a chunk file means, in words (no exception names on the user's screen)."""
+    if isinstance(exc, zipfile.BadZipFile):
+        return "not a valid zip file (truncated or overwritten)"
+    if isinstance(exc, EOFError):
+        return "the file is empty or cut short"
+    if isinstance(exc, zlib.error):
+        return "its compressed data is damaged"
+    if isinstance(exc, ValueError) and "pickle" in str(exc).lower():
+        return "it holds pickled objects, which herdkit never writes"
+    if isinstance(exc, MemoryError):
+        return "it claims more memory than a chunk can hold"
+    if isinstance(exc, OSError):
+        return "the file cannot be read"
+    return "its contents are malformed"
 
 
 class ChunkError(Exception):
@@ -185,11 +202,17 @@ class ChunkStore:
         job kind or spec (another sweep, or the same one with changed parameters); a store
         that already holds chunks when ``resume`` is False; a store of a newer format.
         """
-        p = Path(path)
+        p = check_path_name(path, argument=argument)
         spec, layout = json.loads(canonical_json(spec)), json.loads(canonical_json(layout))
         digest = spec_hash(kind, spec, layout)
         if p.exists() and not p.is_dir():
             raise ValueError(f"`{argument}` {str(p)!r} is a file, not a store folder; give a folder name.")
+        for sub in (CHUNK_DIR, CHECKSUM_DIR):
+            if (p / sub).exists() and not (p / sub).is_dir():
+                raise ValueError(
+                    f"`{argument}` {str(p)!r} is damaged: its {sub}/ is a file, not a folder; remove it or choose "
+                    f"another folder (the store was left untouched)."
+                )
         manifest = p / MANIFEST
         if (p.is_dir() and not manifest.exists() and any(not _manifest_temporary(f) for f in p.iterdir())
                 and not manifest.exists()):  # asked twice: another process may have just created this store
@@ -320,7 +343,7 @@ class ChunkStore:
             with data:  # members are decompressed (and CRC-checked) only when read
                 arrays = {k: data[k] for k in data.files}
         except _READ_ERRORS as exc:
-            raise ChunkError(f"it is not a readable .npz file ({type(exc).__name__}: {exc})") from None
+            raise ChunkError(f"it is not a readable .npz archive: {_read_error_reason(exc)}") from None
         for k, v in arrays.items():
             if not isinstance(v, np.ndarray):  # a zip member that is not an .npy comes back as bytes
                 raise ChunkError(f"its member {k!r} is not an array")
@@ -341,8 +364,8 @@ class ChunkStore:
             text = record.read_text(encoding="ascii").strip()
         except FileNotFoundError:
             raise ChunkError(f"its checksum record {CHECKSUM_DIR}/{record.name} is missing") from None
-        except (OSError, ValueError) as exc:
-            raise ChunkError(f"its checksum record {CHECKSUM_DIR}/{record.name} is unreadable ({exc})") from None
+        except (OSError, ValueError):
+            raise ChunkError(f"its checksum record {CHECKSUM_DIR}/{record.name} is unreadable") from None
         if not _HEX64.match(text):
             raise ChunkError(f"its checksum record {CHECKSUM_DIR}/{record.name} is not a SHA-256 hex digest")
         if text != stored:
