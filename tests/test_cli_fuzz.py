@@ -59,7 +59,7 @@ GRACE = 60.0
 """Extra seconds for a run that does not answer the alarm (stuck in compiled code) before the session stops."""
 WARM_BOUND = 900.0
 """The first run of each base compiles the engine when Numba's cache is cold (about a minute)."""
-MAX_EXAMPLES = int(os.environ.get("HERDKIT_FUZZ_EXAMPLES", "60"))
+MAX_EXAMPLES = int(os.environ.get("HERDKIT_FUZZ_EXAMPLES", "300"))
 MEMORY_GB = float(os.environ.get("HERDKIT_FUZZ_MEMORY_GB", "6"))
 """Address-space cap (GiB above the current size) while fuzzing: a huge allocation is a MemoryError, not the OOM killer."""
 REPORT = os.environ.get("HERDKIT_FUZZ_REPORT")
@@ -84,13 +84,16 @@ Discovery finds an option numeric when its ``type`` converts "1", "0.5", "1,2" o
 """
 
 BASES: dict[str, list[list[str]]] = {
-    # each: a cheap invocation that exits 0 fast; "{fresh}" is a new path in the test's folder.
+    # each: a cheap invocation that exits 0 fast; "{fresh}" is a new path in the test's folder, "{figure}" a
+    # quick figure of herdkit.paper.FIGURES.
     # --no-progress is added where the command has it (and dropped for the progress-bar rerun).
-    "simulate": [["--t-final", "1", "--samples", "11"],
-                 ["--random", "3", "--t-final", "1", "--samples", "11"]],
+    # A run's work is bounded by its step budget; the simulating bases give one that fits the time bound
+    # (the default budget of 10^6 steps is minutes of work, with a progress bar).
+    "simulate": [["--t-final", "1", "--samples", "11", "--max-steps", "20000"],
+                 ["--random", "3", "--t-final", "1", "--samples", "11", "--max-steps", "20000"]],
     "equilibrium": [[], ["--k1", "0"]],
     "design": [["--radius", "0.5"],
-               ["--radius", "0.5", "--evader", "0.5,0", "--t-final", "1"],
+               ["--radius", "0.5", "--evader", "0.5,0", "--t-final", "1", "--max-steps", "20000"],
                ["--radius", "0.5", "--k1", "0", "--rate", "0.1"]],
     "basin": [["--grid", "6", "--t-final", "1"],
               ["--grid", "6", "--t-final", "1", "--k1", "0", "--case", "circle"],
@@ -100,27 +103,33 @@ BASES: dict[str, list[list[str]]] = {
             []],
     "sweep": [["--omega", "1,2", "--k1", "0"],
               ["--omega", "1,2", "--basin-grid", "3", "--t-final", "1"]],
-    "reproduce": [["--out", "{fresh}", "--only", "cubic", "--quick"]],
+    "reproduce": [["--out", "{fresh}", "--only", "{figure}", "--quick"]],
 }
 
 INTERNAL = [
-    r"\b(?:Overflow|Memory|ZeroDivision|Key|Index|Attribute|FloatingPoint|Recursion|UnicodeDecode|UnicodeEncode|"
-    r"Name|NotImplemented|Assertion|Runtime|System|Type|Value|OS|FileNotFound|IsADirectory|NotADirectory|"
-    r"Permission|LinAlg|Typing|Lowering)Error\b",
+    (r"\b(?:Overflow|Memory|ZeroDivision|Key|Index|Attribute|FloatingPoint|Recursion|UnicodeDecode|UnicodeEncode|"
+     r"Name|NotImplemented|Assertion|Runtime|System|Type|Value|OS|FileNotFound|IsADirectory|NotADirectory|"
+     r"Permission|LinAlg|Typing|Lowering)Error\b"),
     r"\bBadZipFile\b", r"\bStopIteration\b", r"\bnumba\b", r"\bTraceback\b",
     r"not numpy\.bool", r"math range error", r"object of type", r"unsupported operand", r"NoneType",
     r"internal error", r"this is a bug", r"invalid literal for", r"could not convert string", r"division by zero",
     r"has no attribute", r"is not subscriptable", r"positional argument", r"unexpected keyword",
     r"not supported between instances", r"encountered in", r"numpy\.(?:float|int)\d+", r"np\.(?:float|int)\d+\(",
-    r"\[Errno", r"array must not contain infs", r"Warning:",
+    r"\[Errno", r"(?i:array must not contain infs)", r"Warning:", r"codec can't (?:de|en)code",
+    r"Numerical result out of range", r"returned a result with an exception set",
 ]
 """Patterns of internal Python messages that must never reach the user."""
 _INTERNAL = re.compile("|".join(f"(?:{p})" for p in INTERNAL))
 
+UNCAUGHT = "uncaught exception (main's catch-all: 'internal error', exit 1)"
+_CATCH_ALL = re.compile(r"internal error \((.*?)\); this is a bug")
 _BAR = re.compile(r"\d+%\||\|\s*[\d.]+[kMG]?/[\d.]+[kMG]?\s*\[|\[\d\d:\d\d<")
 _OPTION = re.compile(r"(?<![\w-])--[A-Za-z0-9][\w-]*")
 _BACKTICKED = re.compile(r"`([A-Za-z_][A-Za-z0-9_]*)`")
-_SNAKE = re.compile(r"(?<![\w`-])([a-z][a-z0-9]*_[a-z0-9_]+)\b")
+_SNAKE = re.compile(r"(?<![\w`.'\"/-])([a-z][a-z0-9]*_[a-z0-9_]+)\b(?![(/'\"]|\.\w)")
+"""A snake_case name outside backticks, quotes, paths and dotted API names (``herdkit.engine.simulate_flock``),
+and not math notation (``r_i(0)``)."""
+_QUOTED = re.compile(r"'[^'\s]*'|\"[^\"\s]*\"")
 _SENTENCE_BREAK = re.compile(r"(?<=[.!?])\s+(?=[A-Z])")
 _PREFIX = re.compile(r"^(?:herdkit(?: [\w-]+)?|usage): ?(?:error: )?")
 SHOWN_BY_DEFAULT_EXCLUDES = (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning)
@@ -179,8 +188,8 @@ def classify(command: str, action: argparse.Action) -> Option | None:
     flag = longs[0]
     nargs = action.nargs if isinstance(action.nargs, int) else (2 if action.nargs in ("+", "*") else 1)
     metavar = action.metavar if isinstance(action.metavar, str) else " ".join(action.metavar or ())
-    common = dict(command=command, flag=flag, dest=action.dest, nargs=nargs, metavar=metavar,
-                  append=isinstance(action, argparse._AppendAction))
+    common = {"command": command, "flag": flag, "dest": action.dest, "nargs": nargs, "metavar": metavar,
+              "append": isinstance(action, argparse._AppendAction)}
     if (command, flag) in EXTRA_NUMERIC:
         return Option(kind="numeric", shape=EXTRA_NUMERIC[command, flag], **common)
     conv = action.type
@@ -190,7 +199,7 @@ def classify(command: str, action: argparse.Action) -> Option | None:
         for probe in ("1", "0.5", "2", "1,2", "0.5,0.5", "1:2:3"):
             try:
                 value = conv(probe)
-            except Exception:
+            except Exception:  # noqa: BLE001, S112 - any refusal just means "not this probe"
                 continue
             if isinstance(value, os.PathLike):
                 return Option(kind="path", **common)
@@ -224,6 +233,8 @@ def discover() -> dict[str, list[Option]]:
 OPTIONS = discover()
 OPTION_STRINGS = {c: {s for a in p._actions for s in a.option_strings} for c, p in command_parsers().items()}
 DESTS = {c: {a.dest for a in p._actions} for c, p in command_parsers().items()}
+HELP_WORDS = {c: set(re.findall(r"[A-Za-z][A-Za-z0-9]*_[A-Za-z0-9_]+", p.format_help())) for c, p in command_parsers().items()}
+"""snake_case words the command's --help shows (figure names such as cos_sin2): user-facing, not internal."""
 HAS_NO_PROGRESS = {c for c, s in OPTION_STRINGS.items() if "--no-progress" in s}
 
 
@@ -271,7 +282,8 @@ def numeric_cases(opt: Option) -> list[Case]:
                       Case(f, "200 evaders", tuple(f"{f}={0.5 * math.cos(i)},{0.5 * math.sin(i)}" for i in range(200)))]
     elif opt.shape == "grid":
         cases += [Case(f, v, _join(f, v)) for v in GRID_ODD]
-    return cases
+    seen: set[tuple[str, ...]] = set()
+    return [c for c in cases if not (c.tokens in seen or seen.add(c.tokens))]
 
 
 def _suffix(opt: Option) -> str | None:
@@ -371,6 +383,9 @@ def run(argv: list[str], bound: float = BOUND) -> Outcome:
     out, err = io.StringIO(), io.StringIO()
 
     def alarm(signum, frame):
+        stack = traceback.extract_stack(frame)
+        ours = [fr for fr in stack if "/herdkit/" in fr.filename] or stack
+        res.where = f"{_short(ours[-1].filename)}:{ours[-1].lineno}" if ours else None
         raise RunTimeout()
 
     watchdog = threading.Timer(bound + GRACE, _stuck, args=(list(argv), bound))
@@ -389,7 +404,7 @@ def run(argv: list[str], bound: float = BOUND) -> Outcome:
                 signal.setitimer(signal.ITIMER_REAL, 0)
             except RunTimeout:
                 res.timed_out = True
-            except BaseException as exc:  # noqa: BLE001 - everything that escapes main() is a finding
+            except BaseException as exc:  # everything that escapes main() is a finding
                 signal.setitimer(signal.ITIMER_REAL, 0)
                 if isinstance(exc, KeyboardInterrupt) and not isinstance(exc, RunTimeout):
                     raise
@@ -408,12 +423,27 @@ def run(argv: list[str], bound: float = BOUND) -> Outcome:
         res.seconds = time.perf_counter() - t0
     res.out, res.err = out.getvalue(), err.getvalue()
     for w in caught:
-        if not issubclass(w.category, SHOWN_BY_DEFAULT_EXCLUDES):
-            res.warnings.append(f"{w.category.__name__}: {str(w.message)[:150]} ({_short(w.filename)}:{w.lineno})")
+        text = f"{w.category.__name__}: {str(w.message)[:150]} ({_short(w.filename)}:{w.lineno})"
+        if not issubclass(w.category, SHOWN_BY_DEFAULT_EXCLUDES) and text not in res.warnings:
+            res.warnings.append(text)
     plt = sys.modules.get("matplotlib.pyplot")
     if plt is not None:
         plt.close("all")
     return res
+
+
+def raise_site(argv: list[str]) -> str:
+    """Where the exception behind an 'internal error' was raised: the run again with HERDKIT_DEBUG=1 (main re-raises)."""
+    before = os.environ.get("HERDKIT_DEBUG")
+    os.environ["HERDKIT_DEBUG"] = "1"
+    try:
+        o = run(argv)
+    finally:
+        if before is None:
+            del os.environ["HERDKIT_DEBUG"]
+        else:
+            os.environ["HERDKIT_DEBUG"] = before
+    return o.where if o.exc else "? (not re-raised with HERDKIT_DEBUG=1)"
 
 
 def strip_bar(err: str) -> tuple[str, bool]:
@@ -428,7 +458,7 @@ def problems(o: Outcome, command: str, bound: float = BOUND) -> list[tuple[str, 
     """The contract violations of one run: (defect class, detail)."""
     found: list[tuple[str, str]] = []
     if o.timed_out:
-        found.append(("hang / over the time bound", f"no exit within {bound:g} s"))
+        found.append(("hang / over the time bound", f"no exit within {bound:g} s (the alarm found it at {o.where})"))
         return found
     if o.exc is not None:
         found.append(("traceback (exception escaped main)", f"{o.exc} at {o.where}"))
@@ -440,7 +470,9 @@ def problems(o: Outcome, command: str, bound: float = BOUND) -> list[tuple[str, 
         if "Traceback (most recent call last)" in stream:
             found.append(("traceback (printed)", f"{name}: {stream.strip()[-200:]!r}"))
     m = _INTERNAL.search(text)
-    if m:
+    if m and _CATCH_ALL.search(text):
+        found.append((UNCAUGHT, _CATCH_ALL.search(text).group(1)[:200]))
+    elif m:
         found.append(("internal message on stderr", f"{m.group(0)!r} in {text.strip()[:300]!r}"))
     for w in o.warnings:
         found.append(("Python warning (printed on stderr by the console script)", w))
@@ -458,12 +490,15 @@ def problems(o: Outcome, command: str, bound: float = BOUND) -> list[tuple[str, 
             found.append(("multiline error / more than one sentence",
                           f"{len(_SENTENCE_BREAK.split(_PREFIX.sub('', body)))} sentences: {body[:300]!r}"))
         names_option = any(s in OPTION_STRINGS[command] for s in _OPTION.findall(body)) or "usage" in body.lower()
+        snake = _SNAKE.findall(_QUOTED.sub("''", body))
         leaked = [n for n in _BACKTICKED.findall(body)] + [
-            n for n in _SNAKE.findall(body) if n in DESTS[command] or n.replace("_", "-") in {
-                s[2:] for s in OPTION_STRINGS[command]}]
+            n for n in snake if n in DESTS[command] or n.replace("_", "-") in {s[2:] for s in OPTION_STRINGS[command]}]
+        internal_names = sorted({n for n in snake if n not in leaked and n not in HELP_WORDS[command]})
+        if internal_names and not any(c == "internal message on stderr" for c, _ in found):
+            found.append(("internal message on stderr", f"internal name(s) {', '.join(internal_names)}: {body[:300]!r}"))
         if leaked:
             found.append(("library argument name instead of the option", f"{', '.join(sorted(set(leaked)))}: {body[:300]!r}"))
-        if not names_option:
+        elif not names_option:
             found.append(("exit 2 without naming an option", repr(body[:300])))
     return found
 
@@ -495,6 +530,8 @@ class Ledger:
         self.seconds += o.seconds
         self.slowest = sorted([*self.slowest, (round(o.seconds, 2), shlex.join(o.argv))], reverse=True)[:8]
         for cls, detail in problems(o, command):
+            if cls == UNCAUGHT:
+                detail += f" raised at {raise_site(o.argv)}"
             self.findings.append(Finding(cls, command, option, value, o.argv, detail, round(o.seconds, 2)))
         if o.code == 1 and not o.timed_out:
             self.note("exit 1 (not a finding by itself)", o, command, option, value)
@@ -530,8 +567,19 @@ class Ledger:
         path.write_text(json.dumps(data, indent=1))
 
 
+CHEAP_FIGURES = ("fig5", "fig4")
+"""Quick figures for the reproduce base, if they exist; else the first of herdkit.paper.FIGURES."""
+
+
+def _figure() -> str:
+    from herdkit.paper import FIGURES
+
+    return next((f for f in CHEAP_FIGURES if f in FIGURES), next(iter(FIGURES)))
+
+
 def base_argv(command: str, index: int, work: Path, *, progress: bool = False) -> list[str]:
     toks = [t.replace("{fresh}", str(work / f"fresh-{next(_counter)}")) for t in BASES[command][index]]
+    toks = [_figure() if t == "{figure}" else t for t in toks]
     if command in HAS_NO_PROGRESS and not progress:
         toks.append("--no-progress")
     return [command, *toks]
@@ -562,7 +610,7 @@ def warm(tmp_path_factory, pytestconfig):
     _CONFIG = pytestconfig
     soft, hard = resource.getrlimit(resource.RLIMIT_AS)
     try:
-        size = int(open("/proc/self/status").read().split("VmSize:")[1].split()[0]) * 1024
+        size = int(Path("/proc/self/status").read_text().split("VmSize:")[1].split()[0]) * 1024
     except (OSError, IndexError, ValueError):  # pragma: no cover - not Linux
         size = None
     capped = False
@@ -618,13 +666,16 @@ def test_every_command_has_a_working_base(command, warm):
     assert not bad, "base invocation(s) no longer succeed quickly (fix BASES):\n" + "\n".join(bad)
 
 
-@pytest.mark.parametrize("command", COMMANDS)
+WITH_NUMERIC = [c for c in COMMANDS if numeric_options(c)]
+"""Commands with numeric options (reproduce has none: its options are fuzzed by test_other_options_with_odd_values)."""
+WITH_PATH_OR_TEXT = [c for c in COMMANDS if any(o.kind in ("path", "text") for o in OPTIONS.get(c, []))]
+
+
+@pytest.mark.parametrize("command", WITH_NUMERIC)
 def test_numeric_options_with_odd_values(command, warm, tmp_path, monkeypatch):
     """Every numeric option of ``command`` with every odd value, under each base invocation."""
     monkeypatch.chdir(tmp_path)
     opts = numeric_options(command)
-    if not opts:
-        pytest.skip(f"`herdkit {command}` has no numeric options (its other options: test_other_options_with_odd_values)")
     bases = _working_bases(warm, command)
     if not bases:
         pytest.fail(f"no working base invocation for {command}; see test_every_command_has_a_working_base")
@@ -644,17 +695,18 @@ def test_numeric_options_with_odd_values(command, warm, tmp_path, monkeypatch):
                         ledger.findings.append(Finding("progress bar before an error", command, case.option,
                                                        case.label, argv_bar, repr(ob.err[-200:]), round(ob.seconds, 2)))
     ledger.dump(f"numeric:{command}")
-    assert not ledger.findings, ledger.report(f"herdkit {command}, numeric options")
+    if ledger.findings:
+        pytest.fail(ledger.report(f"herdkit {command}, numeric options"), pytrace=False)
 
 
-@pytest.mark.parametrize("command", COMMANDS)
+@pytest.mark.parametrize("command", WITH_PATH_OR_TEXT)
 def test_other_options_with_odd_values(command, warm, tmp_path, monkeypatch):
     """Path options (missing parent, a folder, garbage files, ...) and free-text options, under the first base."""
     monkeypatch.chdir(tmp_path)
     opts = [o for o in OPTIONS.get(command, []) if o.kind in ("path", "text")]
     bases = _working_bases(warm, command)
-    if not opts or not bases:
-        pytest.skip(f"`herdkit {command}`: no path or text options, or no working base")
+    if not bases:
+        pytest.fail(f"no working base invocation for {command}; see test_every_command_has_a_working_base")
     ledger = Ledger()
     for opt in opts:
         cases = path_cases(opt, tmp_path) if opt.kind == "path" else text_cases(opt)
@@ -662,7 +714,8 @@ def test_other_options_with_odd_values(command, warm, tmp_path, monkeypatch):
             argv = base_argv(command, bases[0], tmp_path) + list(case.tokens)
             ledger.record(run(argv), command, case.option, case.label, fuzzed=(opt.flag,))
     ledger.dump(f"other:{command}")
-    assert not ledger.findings, ledger.report(f"herdkit {command}, path and text options")
+    if ledger.findings:
+        pytest.fail(ledger.report(f"herdkit {command}, path and text options"), pytrace=False)
 
 
 def _store_options() -> list[Option]:
@@ -718,7 +771,8 @@ def test_damaged_store_is_refused_or_recomputed(opt, warm, tmp_path, monkeypatch
         for extra in (["--resume"], []):
             ledger.record(run(base + [f"{opt.flag}={store}", *extra]), command, opt.flag, f"{how} {' '.join(extra)}".strip())
     ledger.dump(f"store:{command}{opt.flag}")
-    assert not ledger.findings, ledger.report(f"herdkit {command} {opt.flag}, damaged stores")
+    if ledger.findings:
+        pytest.fail(ledger.report(f"herdkit {command} {opt.flag}, damaged stores"), pytrace=False)
 
 
 # ----------------------------------------------------------------------------- property test
@@ -778,4 +832,5 @@ def test_property_random_numeric_options(warm, tmp_path, monkeypatch):
 
     prop()
     ledger.dump("property")
-    assert not ledger.findings, ledger.report(f"property test ({MAX_EXAMPLES} examples)")
+    if ledger.findings:
+        pytest.fail(ledger.report(f"property test ({MAX_EXAMPLES} examples)"), pytrace=False)

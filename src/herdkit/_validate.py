@@ -110,6 +110,21 @@ def at_params(message: str, params: Any) -> str:
     return f"{body} at {params_text(params)}."
 
 
+def _arguments_text(signature: Any, args: tuple, kwargs: dict) -> str:
+    """" at `k` = 1, ..., `radius` = 1e-300": the parameters and numeric arguments of a call, as options."""
+    try:
+        bound = signature.bind(*args, **kwargs)
+    except TypeError:
+        return ""
+    parts = []
+    for name, value in bound.arguments.items():
+        if hasattr(value, "to_dict") and hasattr(value, "k1"):
+            parts.append(params_text(value))
+        elif isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool):
+            parts.append(f"`{name}` = {float(value):g}")
+    return " at " + ", ".join(parts) if parts else ""
+
+
 def refuse_overflow(func: F) -> F:
     """Turn floating-point overflow, division by zero and invalid operations inside ``func`` into one sentence.
 
@@ -119,18 +134,20 @@ def refuse_overflow(func: F) -> F:
     zero is left alone (it is harmless wherever it occurs here).
     """
 
+    import inspect
+
+    signature = inspect.signature(func)
+
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
             with np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
                 return func(*args, **kwargs)
         except (OverflowError, ZeroDivisionError, FloatingPointError) as exc:
-            params = next((a for a in args if hasattr(a, "to_dict") and hasattr(a, "k1")), None)
-            at = "" if params is None else " at " + params_text(params)
             what = {OverflowError: "overflows", ZeroDivisionError: "divides by zero"}.get(type(exc), "leaves the double range")
             raise ValueError(
-                f"the computation {what} in double precision{at}; choose less extreme values "
-                f"(the model depends only on k/(omega R^3), k1 R and kappa/R)."
+                f"the computation {what} in double precision{_arguments_text(signature, args, kwargs)}; choose less "
+                f"extreme values (the model depends only on k/(omega R^3), k1 R and kappa/R)."
             ) from None
 
     return wrapper  # type: ignore[return-value]

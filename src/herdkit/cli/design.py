@@ -9,7 +9,8 @@ import numpy as np
 
 from ..design import design_circle_rate, design_omega, simulated_pursuer_speed
 from ..params import kappa_of
-from ._common import add_kappa_argument, add_law_arguments, emit_json, given, kappa_from_args, params_from_args, point, positive_real
+from ..simulate import DEFAULT_MAX_STEPS
+from ._common import add_kappa_argument, add_law_arguments, emit_json, given, kappa_from_args, params_from_args, point, positive_int, positive_real
 
 
 def register(sub) -> None:
@@ -32,6 +33,9 @@ def register(sub) -> None:
                    help="circle law (--k1 0) only: requested convergence rate; R is then chosen")
     p.add_argument("--evader", type=point, action="append", metavar="X,Y", help="simulate this evader (repeat for more)")
     p.add_argument("--t-final", type=positive_real, default=100.0, help="final time of the simulation (default 100)")
+    p.add_argument("--max-steps", type=positive_int, default=DEFAULT_MAX_STEPS,
+                   help=f"step budget of the simulation (default {DEFAULT_MAX_STEPS})")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(run=run)
 
@@ -58,13 +62,14 @@ def run(args: argparse.Namespace) -> int:
         out = design.to_dict()
     speed = None
     if args.evader:
-        speed = simulated_pursuer_speed(design, np.array(args.evader, dtype=float), t_final=args.t_final)
+        speed = simulated_pursuer_speed(design, np.array(args.evader, dtype=float), t_final=args.t_final,
+                                        max_steps=args.max_steps, progress=not args.no_progress)
         out["simulation"] = speed.to_dict()
     if args.json:
         emit_json(out)
     else:
         _print_human(design, out, speed)
-    return 0
+    return 1 if speed is not None and speed.status in ("failed", "max_steps") else 0
 
 
 def _print_human(design, out: dict, speed) -> None:

@@ -63,7 +63,7 @@ def check_table_horizon(t_final: float) -> None:
         raise ValueError(
             f"`t_final` = {t_final:g} is longer than a leader table covers: followers read the leader from a table "
             f"of at most {MAX_TABLE_SAMPLES} samples spaced {TABLE_DT:g} apart (its interpolation error bound), so "
-            f"t_final must be at most {MAX_TABLE_T:g}."
+            f"`t_final` must be at most {MAX_TABLE_T:g}."
         )
 
 
