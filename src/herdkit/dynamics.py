@@ -1,23 +1,17 @@
-"""Right-hand sides of the herding model: one source of truth.
+"""Right-hand sides of the herding model in the paper's frames, for the paper's parameters or any model.
 
-The model (paper eqs. (1), (3)): evader i at position e_i flees the pursuer p with
+Every formula lives in :mod:`herdkit.model` (:class:`~herdkit.model.Model` and its
+scalar formulas); this module keeps the functions of the paper's frames with the
+signature ``(state, params, kappa, leader)``, where ``params`` is a
+:class:`~herdkit.params.HerdingParams` (the paper's model) or a Model:
 
-    ė_i = k (e_i − p) / |e_i − p|³,
+* :func:`rhs_uv` — the frame turning with the pursuer (eq. (6), time-invariant);
+* :func:`rhs_xy` — the inertial frame (eq. (4) in Cartesian form);
+* :func:`rhs_rpsi` — polar coordinates of the turning frame (eq. (5)).
 
-and the pursuer moves on p(t) = R e^{k1 (r0(t) − κ)} (cos ωt, sin ωt), where r0 is the
-radius of the *leader*, the evader that was farthest from the target at t = 0 (the
-paper's evader 0). There is no force between evaders, so every follower is driven
-by the leader alone and the leader is driven by nobody (the paper's independence
-remark after Section 3's first paragraph).
-
-Two kernels below carry all the physics and use only scalar arithmetic, so they
-work on NumPy arrays here and compile unchanged under Numba in the fast engine:
-
-* :func:`pursuer_radius_kernel` — R e^{k1 (r0 − κ)};
-* :func:`uv_velocity_kernel` — the rotating-frame velocity (eq. (6)).
-
-Every other right-hand side (inertial xy, eq. (4); polar (r, ψ), eq. (5)) is built
-from them by exact frame changes, so the frames cannot drift apart.
+The leader is the evader whose radius feeds the pursuer back (the paper's evader 0,
+the initially farthest); a model with the farthest-now feedback takes the largest
+radius instead.
 """
 
 from __future__ import annotations
@@ -25,7 +19,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .params import HerdingParams
+from .model import HerdingParams, Model, as_model
+from .model import _formulas as _F
 
 __all__ = [
     "pursuer_radius_kernel",
@@ -40,73 +35,57 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
+Params = HerdingParams | Model
 
-
-def pursuer_radius_kernel(r0, R, k1, kappa):
-    """Pursuer radius R e^{k1 (r0 − κ)} (eq. (3)); equals R for the circle law k1 = 0."""
-    return R * np.exp(k1 * (r0 - kappa))
+pursuer_radius_kernel = _F.pursuer_radius
+"""R e^{k1 (r0 − κ)} (eq. (3)), as the compiled engine calls it."""
 
 
 def uv_velocity_kernel(u, v, rp, k, omega):
-    """Velocity of an evader at (u, v) in the rotating frame, pursuer at (rp, 0) (eq. (6)).
-
-    u̇ = k (u − rp) / h + ω v,   v̇ = k v / h − ω u,   h = ((u − rp)² + v²)^{3/2}.
-    """
+    """The paper's law k/d² in the turning frame, as the compiled engine of herdkit 0.1.0 calls it
+    (self-contained, so that Numba compiles it; the engine moves to the model's formulas)."""
     du = u - rp
     d2 = du * du + v * v
     f = k / (d2 * np.sqrt(d2))
     return f * du + omega * v, f * v - omega * u
 
 
-def pursuer_radius(r0: ArrayLike, params: HerdingParams, kappa: float) -> Array:
-    """Pursuer radius R e^{k1 (r0 − κ)} for leader radius r0 (Lemma 4 at equilibrium)."""
-    return pursuer_radius_kernel(np.asarray(r0, dtype=float), params.R, params.k1, kappa)
+def _without_limit(model: Model, what: str) -> None:
+    if model.pursuer.speed_limit is not None:
+        raise ValueError(f"{what} takes the pursuer's angle as omega*t, which a speed limit breaks; use "
+                         f"Model.field_xy with the pursuer's angle instead.")
 
 
-def pursuer_xy(t: ArrayLike, r0: ArrayLike, params: HerdingParams, kappa: float) -> Array:
-    """Inertial pursuer position at time(s) t given the leader radius r0 at those times."""
+def pursuer_radius(r0: ArrayLike, params: Params, kappa: float) -> Array:
+    """Pursuer radius R e^{k1 (r0 − κ)} for feedback radius r0 (Lemma 3 at equilibrium)."""
+    return as_model(params).pursuer_radius(r0, kappa)
+
+
+def pursuer_xy(t: ArrayLike, r0: ArrayLike, params: Params, kappa: float) -> Array:
+    """Inertial pursuer position at time(s) t given the feedback radius r0 at those times (θ = ωt)."""
+    model = as_model(params)
+    _without_limit(model, "pursuer_xy")
     t = np.asarray(t, dtype=float)
-    rp = pursuer_radius(r0, params, kappa)
-    return np.stack([rp * np.cos(params.omega * t), rp * np.sin(params.omega * t)], axis=-1)
+    rp = model.pursuer_radius(r0, kappa)
+    return np.stack([rp * np.cos(model.omega * t), rp * np.sin(model.omega * t)], axis=-1)
 
 
-def rhs_uv(uv: ArrayLike, params: HerdingParams, kappa: float, leader: int = 0) -> Array:
-    """Time-invariant rotating-frame right-hand side for a flock of shape (..., n, 2).
+def rhs_uv(uv: ArrayLike, params: Params, kappa: float, leader: int = 0) -> Array:
+    """Velocities in the frame turning with the pursuer for flocks of shape (..., n, 2) (eq. (6)).
 
-    ``leader`` is the index of the initially farthest evader, whose radius sets the
-    pursuer radius. Leading dimensions are independent flocks.
+    Leading dimensions are independent flocks.
     """
-    w = np.asarray(uv, dtype=float)
-    u, v = w[..., 0], w[..., 1]
-    r0 = np.hypot(u[..., leader], v[..., leader])
-    # far away d² may overflow to inf and the repulsion to 0, which is its limit: no warning
-    with np.errstate(over="ignore"):
-        rp = pursuer_radius_kernel(r0, params.R, params.k1, kappa)[..., None]
-        du, dv = uv_velocity_kernel(u, v, rp, params.k, params.omega)
-    return np.stack([du, dv], axis=-1)
+    return as_model(params).rhs_uv(uv, kappa, leader)
 
 
-def _rotation(angle: Array) -> tuple[Array, Array]:
-    return np.cos(angle), np.sin(angle)
+def rhs_xy(t: float, xy: ArrayLike, params: Params, kappa: float, leader: int = 0) -> Array:
+    """Inertial-frame velocities at time t, pursuer at angle ωt (eq. (4) in Cartesian form)."""
+    model = as_model(params)
+    _without_limit(model, "rhs_xy")
+    return model.rhs_xy(xy, model.omega * np.asarray(t, dtype=float), kappa, leader)
 
 
-def rhs_xy(t: float, xy: ArrayLike, params: HerdingParams, kappa: float, leader: int = 0) -> Array:
-    """Inertial-frame right-hand side at time t (eq. (4) in Cartesian form).
-
-    Obtained from :func:`rhs_uv` by the frame change: with (u, v) = Rot(−ωt)(x, y),
-    (ẋ, ẏ) = Rot(ωt) [(u̇, v̇) + ω (−v, u)].
-    """
-    p = np.asarray(xy, dtype=float)
-    c, s = _rotation(-params.omega * t)
-    u = c * p[..., 0] - s * p[..., 1]
-    v = s * p[..., 0] + c * p[..., 1]
-    duv = rhs_uv(np.stack([u, v], axis=-1), params, kappa, leader)
-    a = duv[..., 0] - params.omega * v
-    b = duv[..., 1] + params.omega * u
-    return np.stack([c * a + s * b, -s * a + c * b], axis=-1)
-
-
-def rhs_rpsi(rpsi: ArrayLike, params: HerdingParams, kappa: float, leader: int = 0) -> Array:
+def rhs_rpsi(rpsi: ArrayLike, params: Params, kappa: float, leader: int = 0) -> Array:
     """Polar rotating-frame right-hand side (ṙ, ψ̇) for points (r, ψ) (eq. (5)).
 
     Computed from :func:`rhs_uv` by the chain rule ṙ = (u u̇ + v v̇)/r,
@@ -135,17 +114,14 @@ def radial_velocity(uv: ArrayLike, duv: ArrayLike) -> Array:
     return np.where(r > 0.0, dot / safe_r, speed)
 
 
-def pursuer_velocity_xy(t: ArrayLike, uv: ArrayLike, params: HerdingParams, kappa: float, leader: int = 0) -> Array:
-    """Inertial pursuer velocity ṗ for flock states ``uv`` of shape (..., n, 2) at times t.
+def pursuer_velocity_xy(t: ArrayLike, uv: ArrayLike, params: Params, kappa: float, leader: int = 0) -> Array:
+    """Inertial pursuer velocity ṗ for flock states ``uv`` of shape (..., n, 2) at times t (θ = ωt).
 
-    ṗ = Ṙp (cos ωt, sin ωt) + Rp ω (−sin ωt, cos ωt), with Ṙp = k1 Rp ṙ0.
+    ṗ = ṙ_p (cos θ, sin θ) + r_p θ̇ (−sin θ, cos θ).
     """
-    w = np.asarray(uv, dtype=float)
-    t = np.asarray(t, dtype=float)
-    duv = rhs_uv(w, params, kappa, leader)
-    lead = w[..., leader, :]
-    r0 = np.hypot(lead[..., 0], lead[..., 1])
-    rp = pursuer_radius(r0, params, kappa)
-    rp_dot = params.k1 * rp * radial_velocity(lead, duv[..., leader, :])
-    c, s = np.cos(params.omega * t), np.sin(params.omega * t)
-    return np.stack([rp_dot * c - rp * params.omega * s, rp_dot * s + rp * params.omega * c], axis=-1)
+    model = as_model(params)
+    _without_limit(model, "pursuer_velocity_xy")
+    _, rp, rp_dot, rate = model.field(uv, kappa, leader)
+    theta = model.omega * np.asarray(t, dtype=float)
+    c, s = np.cos(theta), np.sin(theta)
+    return np.stack([rp_dot * c - rp * rate * s, rp_dot * s + rp * rate * c], axis=-1)

@@ -3,9 +3,10 @@
 * ``xy``: the inertial Cartesian frame centred at the target; the pursuer starts on
   the positive x-axis.
 * ``polar``: (r, φ) with x = r cos φ, y = r sin φ.
-* ``uv``: the frame rotating counter-clockwise with angular velocity ω, whose u-axis
-  passes through the pursuer; (u, v) = rotation of (x, y) by −ωt.
-* ``rpsi``: (r, ψ), the polar version of ``uv``; ψ = φ − ωt.
+* ``uv``: the frame turning with the pursuer, whose u-axis passes through it; (u, v) =
+  rotation of (x, y) by −θ, with θ = ωt the pursuer's angle (a model with a speed limit
+  circles slower: give its angle θ(t) with ``angle=``).
+* ``rpsi``: (r, ψ), the polar version of ``uv``; ψ = φ − θ.
 
 Every function takes arrays of points of shape (..., 2); times broadcast against the
 leading dimensions (a trajectory of shape (T, n, 2) takes times of shape (T, 1)).
@@ -83,12 +84,16 @@ def uv_to_xy(uv: ArrayLike, t: ArrayLike, omega: float) -> Array:
     return _rotate(_points(uv), omega * _times(t))
 
 
-def convert(points: ArrayLike, src: str, dst: str, t: ArrayLike = 0.0, omega: float | None = None) -> Array:
+def convert(points: ArrayLike, src: str, dst: str, t: ArrayLike = 0.0, omega: float | None = None, *,
+            angle: ArrayLike | None = None) -> Array:
     """Convert points between any two of the frames ``xy``, ``polar``, ``uv``, ``rpsi``.
 
-    ``t`` and ``omega`` are needed only when the conversion crosses between the
-    inertial frames (``xy``, ``polar``) and the rotating ones (``uv``, ``rpsi``).
+    Crossing between the inertial frames (``xy``, ``polar``) and the rotating ones
+    (``uv``, ``rpsi``) needs the frame's angle: ``angle`` (θ, broadcast like ``t``), or
+    ``t`` and ``omega`` for θ = ωt.
     """
+    if angle is not None:
+        t, omega = np.asarray(angle, dtype=float), 1.0
     for name, frame in (("src", src), ("dst", dst)):
         if frame not in FRAMES:
             raise ValueError(f"`{name}` must be one of {', '.join(FRAMES)}, got {frame!r}.")

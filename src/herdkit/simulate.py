@@ -15,7 +15,7 @@ from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau
 from . import frames
 from ._progress import Progress, check_progress, reporter
 from ._validate import MAX_MEMORY, integer, positive as _positive, tolerances
-from .dynamics import pursuer_radius, pursuer_xy, radial_velocity, rhs_uv, rhs_xy
+from .model import Model, as_model
 from .params import (
     HerdingParams,
     as_flock,
@@ -68,20 +68,25 @@ def check_simulation_size(n_evaders: int, n_samples: int, name: str = "evaders")
         )
 
 
-def escape_bound(params: HerdingParams, evaders: ArrayLike, escape_radius: float | None = None) -> tuple[float, str]:
+def escape_bound(params: HerdingParams | Model, evaders: ArrayLike, escape_radius: float | None = None
+                 ) -> tuple[float, str]:
     """The radius beyond which an evader counts as escaped, and the rule behind it.
 
-    * Circle law (k1 = 0): R. An evader with r ≥ R (not at the pursuer) has
-      ṙ = k (r − R cos ψ)/d³ > 0, so its radius grows for ever: a proof, rule
-      ``"outside-circle"``. ``escape_radius`` is not used.
-    * Spiral law (k1 > 0): no such proof exists (the pursuer radius follows the
-      leader outwards), so an evader is declared escaped at the documented bound
-      ``escape_radius``, by default 10 · max(R, max_i r_i(0)); rule ``"escape-radius"``.
+    * Circle law (k1 = 0) without repulsion: R. An evader with r ≥ R (not at the
+      pursuer) has ṙ ≥ 0 for any speed law (:attr:`herdkit.model.Model.escape_proof`),
+      so it never comes back: a proof, rule ``"outside-circle"``. ``escape_radius`` is
+      not used.
+    * Otherwise (the spiral law, where the pursuer radius follows the feedback evader
+      outwards, or repulsion, which can push an evader back): no such proof exists, so
+      an evader is declared escaped at the documented bound ``escape_radius``, by
+      default 10 · max(R, max_i r_i(0)); rule ``"escape-radius"``.
     """
+    model = as_model(params)
     flock = as_flock(evaders)
     r_max = float(np.max(np.hypot(flock[:, 0], flock[:, 1])))
-    if params.is_circle_law:
-        return params.R, "outside-circle"
+    if model.escape_proof is not None:
+        return model.R, model.escape_proof
+    params = model
     if escape_radius is None:
         bound = default_escape_radius(params, r_max)
     else:
@@ -90,6 +95,8 @@ def escape_bound(params: HerdingParams, evaders: ArrayLike, escape_radius: float
             raise ValueError(
                 f"`escape_radius` must exceed the initial radius of every evader ({r_max:g}), got {bound:g}."
             )
+    if params.k1 == 0.0:
+        return bound, "escape-radius"
     # r_p = R e^{k1 (r0 - κ)} with κ ≤ r_max must stay below the double range (e^709).
     largest = r_max + (700.0 - math.log(params.R)) / params.k1
     if bound > largest:
@@ -104,7 +111,7 @@ def escape_bound(params: HerdingParams, evaders: ArrayLike, escape_radius: float
 
 
 def simulate(
-    params: HerdingParams,
+    params: HerdingParams | Model,
     evaders: ArrayLike,
     t_final: float,
     *,
@@ -124,8 +131,9 @@ def simulate(
 
     Parameters
     ----------
-    params : HerdingParams
-        The law; ``params.k1 == 0`` is the circle law.
+    params : HerdingParams or herdkit.model.Model
+        The paper's parameters, or any model (evader law, pursuer law with its
+        feedback and speed limit, repulsion); ``k1 == 0`` is the circle law.
     evaders : array_like, shape (n, 2)
         Initial evader positions in the xy frame (= uv at t = 0). The farthest one
         (ties: lowest index) is the leader whose radius feeds the spiral law; its
@@ -186,8 +194,8 @@ def simulate(
     >>> round(float(traj.final_radii[0]), 4), round(traj.final_pursuer_radius, 3)
     (0.4458, 1.149)
     """
-    if not isinstance(params, HerdingParams):
-        raise TypeError(f"`params` must be a HerdingParams, got {type(params).__name__}.")
+    model = as_model(params)
+    params = model
     flock = as_flock(evaders)
     t_final = _positive("t_final", t_final)
     if params.omega * t_final > MAX_PHASE:
@@ -237,24 +245,28 @@ def simulate(
             f"(closer than collision_distance = {delta:g}), where the model is singular; move it away."
         )
     bound, rule = escape_bound(params, flock, escape_radius)
-    omega, k1 = params.omega, params.k1
+    omega = model.omega
+    limited = model.pursuer.speed_limit is not None  # then the pursuer's angle θ is a state, else θ = ωt
 
-    def to_uv(t: float, pos: np.ndarray) -> np.ndarray:
-        return pos if frame == "uv" else frames.xy_to_uv(pos, t, omega)
+    def angle_of(t: float, y: np.ndarray) -> float:
+        return float(y[2 * n + 1]) if limited else omega * t
 
     def fun(t: float, y: np.ndarray) -> np.ndarray:
         pos = y[: 2 * n].reshape(n, 2)
-        vel = rhs_uv(pos, params, kappa, leader) if frame == "uv" else rhs_xy(t, pos, params, kappa, leader)
-        lead_rdot = radial_velocity(pos[leader], vel[leader])
-        rp = pursuer_radius(math.hypot(pos[leader, 0], pos[leader, 1]), params, kappa)
-        speed = rp * math.hypot(k1 * lead_rdot, omega)
-        return np.concatenate([vel.ravel(), [speed]])
+        if frame == "uv":
+            vel, rp, rp_dot, rate = model.field(pos, kappa, leader)
+        else:
+            vel, rp, rp_dot, rate = model.field_xy(pos, angle_of(t, y), kappa, leader)
+        speed = math.hypot(float(rp_dot), float(rp) * float(rate))
+        extra = [speed, float(rate)] if limited else [speed]
+        return np.concatenate([vel.ravel(), extra])
 
     escaped = np.zeros(n, dtype=bool)
 
     def pursuer_distance(t: float, y: np.ndarray) -> np.ndarray:
-        uv = to_uv(t, y[: 2 * n].reshape(n, 2))
-        rp = pursuer_radius(math.hypot(uv[leader, 0], uv[leader, 1]), params, kappa)
+        pos = y[: 2 * n].reshape(n, 2)
+        uv = pos if frame == "uv" else frames.convert(pos, "xy", "uv", angle=angle_of(t, y))
+        rp = float(model.pursuer_radius(model.feedback_radius(np.hypot(uv[:, 0], uv[:, 1]), leader), kappa))
         return np.hypot(uv[:, 0] - rp, uv[:, 1])
 
     def radii(y: np.ndarray) -> np.ndarray:
@@ -270,9 +282,9 @@ def simulate(
         return float(np.max(radii(y)[~escaped]) - bound)
 
     def must_stop_on_escape(i: int) -> bool:
-        return stop_on_escape or (i == leader and not params.is_circle_law)
+        return stop_on_escape or model.stops_on_escape_of(i, leader)
 
-    y0 = np.concatenate([flock.ravel(), [0.0]])
+    y0 = np.concatenate([flock.ravel(), [0.0, 0.0] if limited else [0.0]])
     events: list[Event] = []
     out_t: list[np.ndarray] = []
     out_y: list[np.ndarray] = []
@@ -350,19 +362,20 @@ def simulate(
     t_all = np.concatenate(out_t)
     y_all = np.concatenate(out_y, axis=1)
     if t_all.size == 0:  # nothing could be computed, not even the start: keep the initial state
-        t_all, y_all = np.array([0.0]), np.concatenate([flock.ravel(), [0.0]])[:, None]
+        t_all, y_all = np.array([0.0]), np.concatenate([flock.ravel(), [0.0, 0.0] if limited else [0.0]])[:, None]
     # A terminal event can coincide with a t_eval sample; keep one copy.
     keep = np.concatenate([[True], np.diff(t_all) > 0])
     t_all, y_all = t_all[keep], y_all[:, keep]
     pos = y_all[: 2 * n].T.reshape(-1, n, 2)
-    xy = pos if frame == "xy" else frames.uv_to_xy(pos, t_all[:, None], omega)
-    r_lead = np.hypot(xy[:, leader, 0], xy[:, leader, 1])
-    with np.errstate(over="ignore"):
-        pursuer = pursuer_xy(t_all, r_lead, params, kappa)
+    angle = y_all[2 * n + 1] if limited else omega * t_all
+    xy = pos if frame == "xy" else frames.convert(pos, "uv", "xy", angle=angle[:, None])
+    rp_t = model.pursuer_radius(model.feedback_radius(np.hypot(xy[..., 0], xy[..., 1]), leader), kappa)
+    pursuer = np.stack([rp_t * np.cos(angle), rp_t * np.sin(angle)], axis=-1)
     if not np.all(np.isfinite(pursuer)):  # the spiral law's radius overflowed with the leader's
         good = np.all(np.isfinite(pursuer), axis=-1)
         last = int(np.flatnonzero(good)[-1]) if good.any() else 0
         t_all, xy, pursuer, y_all = t_all[: last + 1], xy[: last + 1], pursuer[: last + 1], y_all[:, : last + 1]
+        angle = angle[: last + 1]
         status = Status.FAILED
         message = f"The pursuer radius R e^(k1 (r0 - kappa)) overflowed after t = {t_all[-1]:g}."
     path_length = y_all[2 * n]
@@ -379,7 +392,7 @@ def simulate(
             else f"beyond the escape radius {bound:g}"
         )
         first_e = escapes[0]
-        who = "the leader, " if first_e.evader == leader and not params.is_circle_law else ""
+        who = "the leader, " if first_e.evader == leader and not model.is_circle_law else ""
         tail = stop_reason or f"the others were integrated to t_final = {t_final:g}"
         message = (
             f"{len(escapes)} evader(s) escaped; first: evader {first_e.evader} ({who}at t = {first_e.t:g}) {why}; {tail}."
@@ -407,7 +420,8 @@ def simulate(
         evaders=xy,
         pursuer=pursuer,
         path_length=path_length,
-        params=params,
+        model=model,
+        angle=angle,
         kappa=kappa,
         leader=leader,
         status=status,

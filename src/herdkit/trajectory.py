@@ -13,8 +13,7 @@ from numpy.typing import NDArray
 
 from . import frames
 from ._io import load_npz_with_sidecar, save_npz_with_sidecar
-from .dynamics import pursuer_velocity_xy
-from .params import HerdingParams
+from .model import HerdingParams, Model, as_model
 
 __all__ = ["Status", "Event", "Trajectory"]
 
@@ -84,7 +83,11 @@ class Trajectory:
         Pursuer positions in the inertial xy frame.
     path_length : ndarray, shape (T,)
         Distance travelled by the pursuer since t = 0 (integrated with the state).
-    params : HerdingParams
+    model : herdkit.model.Model
+        The model simulated (``params`` is its HerdingParams for the paper's model).
+    angle : ndarray, shape (T,)
+        The pursuer's angle θ(t): ωt, or less where a speed limit slowed its circling.
+        The rotating frames (``uv``, ``rpsi``) turn with it.
     kappa : float
         κ = r0(0), the initial radius of the leader.
     leader : int
@@ -103,7 +106,7 @@ class Trajectory:
     evaders: Array
     pursuer: Array
     path_length: Array
-    params: HerdingParams
+    model: Model
     kappa: float
     leader: int
     status: Status
@@ -111,6 +114,17 @@ class Trajectory:
     events: tuple[Event, ...]
     t_final: float
     info: dict[str, Any] = field(default_factory=dict)
+    angle: Array | None = None
+
+    def __post_init__(self) -> None:
+        self.model = as_model(self.model, name="model")
+        if self.angle is None:  # no speed limit: the pursuer turns at omega
+            self.angle = self.model.omega * np.asarray(self.t, dtype=float)
+
+    @property
+    def params(self) -> HerdingParams | Model:
+        """The paper's HerdingParams for the paper's model, else the Model (which has R, omega, k1 too)."""
+        return self.model.params if self.model.is_paper else self.model
 
     # ----------------------------------------------------------------- frames
     @property
@@ -119,11 +133,11 @@ class Trajectory:
 
     def positions(self, frame: str = "xy") -> Array:
         """Evader positions, shape (T, n, 2), in ``frame`` (``xy``, ``polar``, ``uv``, ``rpsi``)."""
-        return frames.convert(self.evaders, "xy", frame, self.t[:, None], self.params.omega)
+        return frames.convert(self.evaders, "xy", frame, angle=self.angle[:, None])
 
     def pursuer_positions(self, frame: str = "xy") -> Array:
         """Pursuer positions, shape (T, 2), in ``frame``; in ``uv`` they lie on the u-axis."""
-        return frames.convert(self.pursuer, "xy", frame, self.t, self.params.omega)
+        return frames.convert(self.pursuer, "xy", frame, angle=self.angle)
 
     # ---------------------------------------------------------------- metrics
     @property
@@ -166,9 +180,11 @@ class Trajectory:
         return float(self.t[last_out + 1])
 
     def pursuer_velocity(self) -> Array:
-        """Inertial pursuer velocity at the samples, shape (T, 2)."""
-        uv = frames.xy_to_uv(self.evaders, self.t[:, None], self.params.omega)
-        return pursuer_velocity_xy(self.t, uv, self.params, self.kappa, self.leader)
+        """Inertial pursuer velocity at the samples, shape (T, 2): ṗ = ṙ_p (cos θ, sin θ) + r_p θ̇ (−sin θ, cos θ)."""
+        uv = frames.convert(self.evaders, "xy", "uv", angle=self.angle[:, None])
+        _, rp, rp_dot, rate = self.model.field(uv, self.kappa, self.leader)
+        c, s = np.cos(self.angle), np.sin(self.angle)
+        return np.stack([rp_dot * c - rp * rate * s, rp_dot * s + rp * rate * c], axis=-1)
 
     @property
     def pursuer_speed(self) -> Array:
@@ -191,7 +207,8 @@ class Trajectory:
         return {
             "status": self.status.value,
             "message": self.message,
-            "params": self.params.to_dict(),
+            "params": self.params.to_dict() if self.model.is_paper else None,
+            "model": self.model.to_dict(),
             "kappa": self.kappa,
             "leader": self.leader,
             "n_evaders": self.n_evaders,
@@ -214,6 +231,7 @@ class Trajectory:
             "evaders": self.evaders,
             "pursuer": self.pursuer,
             "path_length": self.path_length,
+            "angle": self.angle,
             "event_kind": np.array([e.kind for e in self.events], dtype="U16"),
             "event_evader": np.array([e.evader for e in self.events], dtype=np.int64),
             "event_t": np.array([e.t for e in self.events], dtype=float),
@@ -221,7 +239,8 @@ class Trajectory:
         }
         meta = {
             "kind": "trajectory",
-            "params": self.params.to_dict(),
+            "params": self.params.to_dict() if self.model.is_paper else None,
+            "model": self.model.to_dict(),
             "kappa": self.kappa,
             "leader": self.leader,
             "status": self.status.value,
@@ -247,7 +266,8 @@ class Trajectory:
             evaders=arrays["evaders"],
             pursuer=arrays["pursuer"],
             path_length=arrays["path_length"],
-            params=HerdingParams.from_dict(meta["params"]),
+            model=Model.from_dict(meta["model"]) if meta.get("model") else HerdingParams.from_dict(meta["params"]),
+            angle=arrays.get("angle"),
             kappa=float(meta["kappa"]),
             leader=int(meta["leader"]),
             status=Status(meta["status"]),

@@ -346,20 +346,33 @@ class Model:
         """Velocities in the frame turning with the pursuer, shape (..., n, 2) (eq. (6) for the paper's model)."""
         return self.field(uv, kappa, leader)[0]
 
-    def rhs_xy(self, xy: ArrayLike, angle: ArrayLike, kappa: float, leader: int = 0) -> tuple[Array, Array]:
-        """Inertial velocities with the pursuer at angle θ (``angle``, (...)), and θ̇: (velocities, rate).
+    def field_xy(self, xy: ArrayLike, angle: ArrayLike, kappa: float, leader: int = 0
+                 ) -> tuple[Array, Array, Array, Array]:
+        """:meth:`field` in the inertial frame with the pursuer at angle θ (``angle``, shape (...)).
 
-        With (u, v) = Rot(−θ)(x, y): (ẋ, ẏ) = Rot(θ) [(u̇, v̇) + θ̇ (−v, u)].
+        With (u, v) = Rot(−θ)(x, y): (ẋ, ẏ) = Rot(θ) [(u̇, v̇) + θ̇ (−v, u)]. Returns
+        (inertial velocities (..., n, 2), r_p, ṙ_p, θ̇).
         """
         p = np.asarray(xy, dtype=float)
         c, s = np.cos(np.asarray(angle, dtype=float)), np.sin(np.asarray(angle, dtype=float))
         c, s = np.asarray(c)[..., None], np.asarray(s)[..., None]
         u = c * p[..., 0] + s * p[..., 1]
         v = -s * p[..., 0] + c * p[..., 1]
-        vel, _, _, rate = self.field(np.stack([u, v], axis=-1), kappa, leader)
+        vel, rp, rp_dot, rate = self.field(np.stack([u, v], axis=-1), kappa, leader)
         a = vel[..., 0] - rate[..., None] * v
         b = vel[..., 1] + rate[..., None] * u
-        return np.stack([c * a - s * b, s * a + c * b], axis=-1), rate
+        return np.stack([c * a - s * b, s * a + c * b], axis=-1), rp, rp_dot, rate
+
+    def rhs_xy(self, xy: ArrayLike, angle: ArrayLike, kappa: float, leader: int = 0) -> Array:
+        """Inertial velocities with the pursuer at angle θ, shape (..., n, 2) (eq. (4) in Cartesian form)."""
+        return self.field_xy(xy, angle, kappa, leader)[0]
+
+    def stops_on_escape_of(self, i: int, leader: int) -> bool:
+        """Whether evader i escaping makes the pursuer's radius diverge (so a simulation must stop):
+        the spiral law's feedback evader — the leader, or any evader with the farthest-now feedback."""
+        if self.is_circle_law:
+            return False
+        return self.pursuer.feedback == "farthest" or i == leader
 
 
 def as_model(obj: Any, *, name: str = "params") -> Model:
