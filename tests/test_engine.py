@@ -8,11 +8,11 @@ import os
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-from scipy.linalg import expm
 from scipy.optimize import brentq
 
+import numba
+
 import herdkit as hk
-from herdkit.dynamics import pursuer_radius_kernel, uv_velocity_kernel
 from herdkit.engine import (
     COLLIDED,
     ESCAPED,
@@ -33,26 +33,39 @@ LEADER = (1.0, 0.0)  # W1: κ = 1, ψ0 = 0
 
 
 def engine_path(model, kappa, start, t_out, rtol, atol, t_valid=math.inf):
+    """One trajectory through the kernels (``model``: an EngineModel from herdkit.engine.batch)."""
     out = np.empty((len(t_out), 1, 2))
     st = K.solve_outputs(float(start[0]), float(start[1]), float(kappa), np.asarray(t_out, float), t_valid, rtol,
-                         atol, 10_000_000, model, 1e-9, np.inf, out, 0)
+                         atol, 10_000_000, model.m, model.tab, 1e-9, np.inf, out, 0)
     return out[:, 0, :], st
 
 
+# The paper's model typed out here (eqs. (3), (6)), independent of herdkit's formulas.
+
+
+def pursuer_radius(r0, p, kappa):
+    return p.R * math.exp(p.k1 * (r0 - kappa))
+
+
+def uv_field(u, v, rp, p):
+    """Rotating-frame velocity with the pursuer at (rp, 0): k (w − p)/|w − p|³ + ω (v, −u)."""
+    h = ((u - rp) ** 2 + v * v) ** 1.5
+    return p.k * (u - rp) / h + p.omega * v, p.k * v / h - p.omega * u
+
+
 def circle_rhs(t, y, p=CIRCLE):
-    return uv_velocity_kernel(y[0], y[1], p.R, p.k, p.omega)
+    return uv_field(y[0], y[1], p.R, p)
 
 
 def leader_rhs(t, y, kappa, p=SPIRAL):
-    rp = pursuer_radius_kernel(math.hypot(y[0], y[1]), p.R, p.k1, kappa)
-    return uv_velocity_kernel(y[0], y[1], rp, p.k, p.omega)
+    return uv_field(y[0], y[1], pursuer_radius(math.hypot(y[0], y[1]), p, kappa), p)
 
 
 def pair_rhs(t, y, kappa, p=SPIRAL):
     """Leader (y[0:2]) and one follower (y[2:4]), jointly: the reference for followers."""
-    rp = pursuer_radius_kernel(math.hypot(y[0], y[1]), p.R, p.k1, kappa)
-    a = uv_velocity_kernel(y[0], y[1], rp, p.k, p.omega)
-    b = uv_velocity_kernel(y[2], y[3], rp, p.k, p.omega)
+    rp = pursuer_radius(math.hypot(y[0], y[1]), p, kappa)
+    a = uv_field(y[0], y[1], rp, p)
+    b = uv_field(y[2], y[3], rp, p)
     return [a[0], a[1], b[0], b[1]]
 
 
@@ -81,8 +94,8 @@ def test_circle_trajectories_equal_solve_ivp():
 def test_same_steps_as_solve_ivp():
     """Same tableau and step control: the same number of RHS evaluations as SciPy."""
     start = (0.3, 0.3)
-    res = K.solve_label(0.3, 0.3, 0.0, 100.0, math.inf, 1e-8, 1e-10, 100000, circle_model(CIRCLE),
-                        np.zeros((0, 8)), False, 1e-3, np.inf, K.ESCAPE_BOUND_ONLY, np.zeros(1), 1e-9, 31, 48)
+    em = circle_model(CIRCLE)
+    res = K.solve_label(0.3, 0.3, 0.0, 100.0, math.inf, 1e-8, 1e-10, 100000, em.m, em.tab, np.zeros((0, 8)), False, 1e-3, np.inf, K.ESCAPE_BOUND_ONLY, np.zeros(1), 1e-9, 31, 48)
     ref = solve_ivp(circle_rhs, (0, 100), start, method="DOP853", rtol=1e-8, atol=1e-10)
     assert res[3] == K.T_FINAL
     assert res[5] == ref.t.size - 1  # accepted steps
@@ -127,7 +140,7 @@ def test_leader_table_interpolation_error(w1_table):
     assert err < 1e-11
     assert err <= 2 * bound + 1e-13
     # what the followers use: the pursuer radius, interpolated the same way
-    rp_ref = pursuer_radius_kernel(r_ref, SPIRAL.R, SPIRAL.k1, 1.0)
+    rp_ref = SPIRAL.R * np.exp(SPIRAL.k1 * (r_ref - 1.0))
     err_rp = np.max(np.abs(tab.rp_at(mid) - rp_ref))
     d4p = np.diff(tab.rp[: mid.size + 5], 4) / tab.dt**4
     assert err_rp < 1e-11 and err_rp <= 2 * tab.dt**4 / 384 * np.max(np.abs(d4p)) + 1e-13
@@ -143,18 +156,34 @@ def test_paper_equilibrium_from_engine():
     assert abs(eq.pursuer_radius - 1.149060) < 2e-5
 
 
-@pytest.mark.parametrize("which", ["solution"])
-def test_convergence_order_linear_problem(which):
-    """Fixed steps on u' = a u + b v, v' = c u + d v: log-log slope ≈ 8 (DOP853)."""
-    a, b, c, d = -0.3, 2.0, -2.0, -0.3
-    m = (K.MODE_LINEAR, 0.0, a, b, c, d, 1.0, np.zeros((1, 4)), np.zeros(2))
-    T = 4.0
-    exact = expm(np.array([[a, b], [c, d]]) * T) @ np.array([1.0, 0.5])
+@numba.njit(cache=False)
+def fixed_step_solve(u0, v0, h, n_steps, kappa, m, tab):
+    """n_steps of the engine's DOP853 step (K.dop853_step) of size h, no error control."""
+    Ku = np.empty(K.N_STAGES + 1)
+    Kv = np.empty(K.N_STAGES + 1)
+    t = 0.0
+    u = u0
+    v = v0
+    fu, fv = K.rhs(t, u, v, kappa, m, tab)
+    for _ in range(n_steps):
+        u, v, fu, fv = K.dop853_step(t, u, v, fu, fv, h, Ku, Kv, kappa, m, tab)
+        t += h
+    return u, v
+
+
+def test_convergence_order_on_the_model_s_own_field():
+    """Fixed DOP853 steps of the engine (its stepper and its circle-law field compiled from the model) from
+    (0.1, 0.1) to T = 30, 20 to 80 steps: errors against solve_ivp at rtol 1e-13 (whose own error, ~1e-14,
+    is negligible against the smallest, 1.6e-11) fall with log-log slope ≈ 8 (measured 8.1)."""
+    em = circle_model(CIRCLE)
+    T = 30.0
+    ref = solve_ivp(circle_rhs, (0, T), [0.1, 0.1], method="DOP853", rtol=1e-13, atol=1e-15).y[:, -1]
     hs, errs = [], []
-    for n in (6, 8, 11, 16, 22):
-        u, v = K.fixed_step_solve(1.0, 0.5, T / n, n, 0.0, m)
+    for n in (20, 28, 40, 56, 80):
+        u, v = fixed_step_solve(0.1, 0.1, T / n, n, 0.0, em.m, em.tab)
         hs.append(T / n)
-        errs.append(math.hypot(u - exact[0], v - exact[1]))
+        errs.append(math.hypot(u - ref[0], v - ref[1]))
+    assert min(errs) > 1e-12, errs  # far above the reference's error
     slope = np.polyfit(np.log(hs), np.log(errs), 1)[0]
     assert 7.5 < slope < 8.7, (slope, errs)
 
@@ -169,7 +198,7 @@ def reference_follower_label(start, t_final, targets):
     for j, t in enumerate(targets):
         if math.hypot(y[0] - t.u, y[1] - t.v) < 1e-4:
             return j
-    rp_end = pursuer_radius_kernel(math.hypot(*ref.y[:2, -1]), SPIRAL.R, SPIRAL.k1, 1.0)
+    rp_end = pursuer_radius(math.hypot(*ref.y[:2, -1]), SPIRAL, 1.0)
     if math.hypot(*y) > rp_end + 0.5:
         return ESCAPED
     return UNDECIDED
@@ -270,7 +299,8 @@ def test_slow_transient_near_the_saddle_is_not_settled():
     labelled while near the saddle, and the final labels are the reference's."""
     eqs = label_circle(CIRCLE, np.zeros((0, 2)), targets=hk.equilibria(CIRCLE), t_final=1.0).targets
     saddle, stable = eqs[1], eqs[0]
-    J = np.array(K.jacobian(saddle.u, saddle.v, CIRCLE.R, 0.0, circle_model(CIRCLE)), float).reshape(2, 2)
+    em = circle_model(CIRCLE)
+    J = np.array(K.jacobian(saddle.u, saddle.v, CIRCLE.R, 0.0, em.m, em.tab), float).reshape(2, 2)
     lam, vec = np.linalg.eig(J)
     s_dir, u_dir = vec[:, np.argmin(lam.real)].real, vec[:, np.argmax(lam.real)].real
     base = np.array([saddle.u, saddle.v]) + 0.05 * s_dir
@@ -448,7 +478,8 @@ def test_interleaved_lanes_are_bit_identical_to_one_at_a_time(w1_table):
     def run(fn):
         res = [np.empty((7, n, 2)), np.empty(n, np.int8), np.empty(n), np.empty(n), np.empty(n, np.int64),
                np.empty(n, np.int64)]
-        fn(pts[:, 0].copy(), pts[:, 1].copy(), 1.0, t_out, math.inf, 1e-8, 1e-10, 10**6, model, 2e-6, 3.0, *res)
+        fn(pts[:, 0].copy(), pts[:, 1].copy(), 1.0, t_out, math.inf, 1e-8, 1e-10, 10**6, model.record, model.tab, 2e-6,
+           3.0, *res)
         return res
 
     for a, b in zip(run(K.batch_outputs), run(K.batch_outputs_lanes)):

@@ -1,25 +1,37 @@
 """Compiled kernels: right-hand sides, the DOP853 stepper, settle certificates, drivers.
 
-Everything here is scalar Numba code for one evader in the rotating (u, v) frame,
-where the system is time-invariant; :mod:`herdkit.engine.batch` runs many of them
-in parallel. The physics is not retyped: the two kernels of :mod:`herdkit.dynamics`
-are compiled as they are.
+Everything here is scalar Numba code for one evader in the frame turning with the
+pursuer, where the pursuer sits at (r_p, 0); :mod:`herdkit.engine.batch` runs many of
+them in parallel. No formula of the model is typed here: the evader law, the pursuer's
+radius, its circling rate, the radial rate and the frame's velocity are the functions
+of :mod:`herdkit.model._formulas`, compiled as they are.
 
-How the pursuer radius r_p is obtained (``mode``):
+The model reaches the kernels as ``m``, one record of :data:`MODEL_DTYPE` (fields read
+by name, ``m.omega``), and ``tab``, the Hermite coefficients of a leader table (a dummy
+(1, 4) array in the other modes). The parallel drivers take a one-element array of
+records (Numba cannot pass a bare record into a parallel loop) and hand ``model[0]``
+on. How the pursuer radius r_p is obtained (``m.mode``):
 
 ``MODE_FIXED``
-    r_p is a constant (the circle law, r_p = R; or a follower once the leader sits
-    at its equilibrium, r_p = R*, used only to certify targets).
+    r_p = ``m.rp_fixed``, constant (the circle law, r_p = R; or a follower once the
+    leader sits at its equilibrium, r_p = R*, used only to certify targets).
 ``MODE_OWN``
     r_p = R e^{k1 (r − κ)} with r the evader's own radius: the evader *is* the
     leader (κ is per trajectory, e.g. its own initial radius).
 ``MODE_TABLE``
     a follower: r_p(t) = R e^{k1 (r0(t) − κ)} of the leader's radius r0(t), read from
-    a table on a uniform time grid (the leader integrated once; values from the
-    pursuer-radius kernel) by cubic Hermite interpolation on (r_p, ṙ_p = k1 r_p ṙ0).
+    a table on a uniform time grid (spacing ``m.dt``; the leader integrated once) by
+    cubic Hermite interpolation on (r_p, ṙ_p = k1 r_p ṙ0).
 
-The model tuple ``m`` is ``(mode, rp_fixed or 1/table_dt, R, k1, k, omega, table_dt,
-table_coefficients (n−1, 4), unused)``.
+The frame turns at the pursuer's circling rate θ̇: ω without a speed limit
+(``m.limit`` = ∞), otherwise ``circling_rate(r_p, ṙ_p, ω, limit)`` with ṙ_p = 0 (fixed),
+ṙ_p = k1 r_p ṙ of the evader's own radial rate (own) or the derivative of the table's
+interpolant (table).
+
+A user's law (``LAW_CUSTOM``) is not compiled into this module: a second instance of
+it is executed from the same source with ``_CUSTOM_SPEED`` (the law's compiled function)
+and ``_CUSTOM_PARAMS`` injected as globals, where :func:`speed_factor` calls that
+function and nothing is cached on disk (see :mod:`herdkit.engine._instances`).
 """
 
 from __future__ import annotations
@@ -29,13 +41,38 @@ import math
 import numba
 import numpy as np
 
-from .. import dynamics
+from ..model import _formulas as F
 from ._rk import A, B, C, E3, E5, ERROR_EXPONENT, MAX_FACTOR, MIN_FACTOR, N_STAGES, SAFETY
+
+# Set by herdkit.engine._instances before this source is executed as a custom-law instance.
+_CUSTOM_SPEED = globals().get("_CUSTOM_SPEED")
+_CUSTOM_PARAMS = tuple(globals().get("_CUSTOM_PARAMS", ()))
+_CACHE = _CUSTOM_SPEED is None
+"""Only the built-in instance is cached on disk (Numba cannot cache a function that calls a dispatcher)."""
 
 MODE_FIXED = 0
 MODE_OWN = 1
 MODE_TABLE = 2
-MODE_LINEAR = 3  # test problem: (u̇, v̇) = [[m[2], m[3]], [m[4], m[5]]] (u, v)
+
+MODEL_DTYPE = np.dtype(
+    [
+        ("mode", np.int64),  # MODE_FIXED, MODE_OWN or MODE_TABLE
+        ("law", np.int64),  # _formulas.LAW_* code of the evader law
+        ("a", np.float64),  # the law's coefficients (a, b, c) (see _formulas)
+        ("b", np.float64),
+        ("c", np.float64),
+        ("R", np.float64),  # pursuer law: R e^{k1 (r0 - kappa)}, circling at omega
+        ("omega", np.float64),
+        ("k1", np.float64),
+        ("feedback", np.int64),  # _formulas.FEEDBACK_* (a lone evader is its own feedback either way)
+        ("limit", np.float64),  # the pursuer's speed limit, inf for none
+        ("rp_fixed", np.float64),  # MODE_FIXED: the pursuer radius
+        ("dt", np.float64),  # MODE_TABLE: the table's spacing and its inverse
+        ("inv_dt", np.float64),
+    ],
+    align=True,
+)
+"""The compiled model: one record per run (see the module docstring)."""
 
 # Engine status codes (see herdkit.engine.Status for the messages).
 SETTLED = 0
@@ -58,12 +95,44 @@ ESCAPE_OUTSIDE_TABLE = 2  # r >= max_{s>=t} r_p(s): follower proof
 
 # error_model="numpy": a division by zero gives inf/NaN, which every step checks (isfinite),
 # instead of raising ZeroDivisionError out of compiled (and parallel) code.
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
-_pjit = numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
-_ijit = numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
+_jit = numba.njit(cache=_CACHE, nogil=True, error_model="numpy")
+_pjit = numba.njit(cache=_CACHE, nogil=True, parallel=True, error_model="numpy")
+_ijit = numba.njit(cache=_CACHE, nogil=True, inline="always", error_model="numpy")
 
-_pursuer_radius = numba.njit(cache=True, inline="always", error_model="numpy")(dynamics.pursuer_radius_kernel)
-_uv_velocity = numba.njit(cache=True, inline="always", error_model="numpy")(dynamics.uv_velocity_kernel)
+
+def _formula(func):
+    """A formula of herdkit.model._formulas, compiled unchanged (inlined where it is used)."""
+    return numba.njit(cache=_CACHE, inline="always", error_model="numpy")(func)
+
+
+_pursuer_radius = _formula(F.pursuer_radius)
+_speed_over_distance = _formula(F.speed_over_distance)
+_circling_rate = _formula(F.circling_rate)
+_radial_rate = _formula(F.radial_rate)
+_uv_velocity = _formula(F.uv_velocity)
+
+
+# --------------------------------------------------------------------------- the evader law
+
+if _CUSTOM_SPEED is None:
+
+    @_ijit
+    def speed_factor(m, d2):
+        """s(d)/d from d² for the built-in law of the record."""
+        return _speed_over_distance(m.law, m.a, m.b, m.c, d2)
+
+else:
+    _custom_speed = _CUSTOM_SPEED
+    _custom_params = _CUSTOM_PARAMS
+
+    @_ijit
+    def speed_factor(m, d2):
+        """s(d)/d from d² for the user's law s(d) = f(d, *params) of this instance."""
+        d = math.sqrt(d2)
+        return _custom_speed(d, *_custom_params) / d
+
+
+# --------------------------------------------------------------------------- leader tables
 
 
 @_ijit
@@ -99,6 +168,20 @@ def hermite_poly(t, inv_dt, coef):
     return coef[i, 0] + s * (coef[i, 1] + s * (coef[i, 2] + s * coef[i, 3]))
 
 
+@_ijit
+def hermite_poly_slope(t, inv_dt, coef):
+    """(value, time derivative) of the interpolant of :func:`hermite_poly` at t."""
+    n = coef.shape[0]
+    x = t * inv_dt
+    i = int(x) if x > 0.0 else 0
+    if i > n - 1:
+        i = n - 1
+    s = x - i
+    value = coef[i, 0] + s * (coef[i, 1] + s * (coef[i, 2] + s * coef[i, 3]))
+    slope = (coef[i, 1] + s * (2.0 * coef[i, 2] + 3.0 * s * coef[i, 3])) * inv_dt
+    return value, slope
+
+
 def hermite_coefficients(dt, values, slopes):
     """Rows (c0, c1, c2, c3) of the cubic Hermite interpolant on each interval [t_i, t_i+1]."""
     v0, v1 = values[:-1], values[1:]
@@ -117,28 +200,69 @@ def table_index(t, dt, n):
     return i
 
 
+# --------------------------------------------------------------------------- right-hand sides
+
+
 @_ijit
-def pursuer_radius_at(t, u, v, kappa, m):
-    mode = m[0]
+def fixed_rate(rp, m):
+    """The circling rate θ̇ with the pursuer at the constant radius rp (ṙ_p = 0): ω, or less under a limit."""
+    if m.limit < math.inf:
+        return _circling_rate(rp, 0.0, m.omega, m.limit)
+    return m.omega
+
+
+@_ijit
+def table_state(t, m, tab):
+    """(r_p, θ̇) of a follower at time t: the table's interpolant and, under a limit, its derivative."""
+    if m.limit < math.inf:
+        rp, rp_dot = hermite_poly_slope(t, m.inv_dt, tab)
+        return rp, _circling_rate(rp, rp_dot, m.omega, m.limit)
+    return hermite_poly(t, m.inv_dt, tab), m.omega
+
+
+@_ijit
+def pursuer_radius_at(t, u, v, kappa, m, tab):
+    mode = m.mode
     if mode == MODE_FIXED:
-        return m[1]
+        return m.rp_fixed
     if mode == MODE_OWN:
-        return _pursuer_radius(math.sqrt(u * u + v * v), m[2], m[3], kappa)
-    return hermite_poly(t, m[1], m[7])
+        return _pursuer_radius(math.sqrt(u * u + v * v), m.R, m.k1, kappa)
+    return hermite_poly(t, m.inv_dt, tab)
 
 
 @_ijit
-def rhs(t, u, v, kappa, m):
-    if m[0] == MODE_LINEAR:
-        return m[2] * u + m[3] * v, m[4] * u + m[5] * v
-    rp = pursuer_radius_at(t, u, v, kappa, m)
-    return _uv_velocity(u, v, rp, m[4], m[5])
+def rhs_rp(u, v, rp, rate, m):
+    """Velocity with the pursuer at (rp, 0) and the frame turning at ``rate``."""
+    du = u - rp
+    f = speed_factor(m, du * du + v * v)
+    return _uv_velocity(u, v, rp, f, rate)
 
 
 @_ijit
-def rhs_rp(u, v, rp, m):
-    """Velocity with a given pursuer radius (for certificates of perturbed followers)."""
-    return _uv_velocity(u, v, rp, m[4], m[5])
+def rhs(t, u, v, kappa, m, tab):
+    """(u̇, v̇) of one evader in the frame turning with the pursuer (see the module docstring)."""
+    mode = m.mode
+    if mode == MODE_FIXED:
+        rp = m.rp_fixed
+        return rhs_rp(u, v, rp, fixed_rate(rp, m), m)
+    if mode == MODE_OWN:
+        r = math.sqrt(u * u + v * v)
+        rp = _pursuer_radius(r, m.R, m.k1, kappa)
+        du = u - rp
+        f = speed_factor(m, du * du + v * v)
+        rate = m.omega
+        if m.limit < math.inf:
+            r_dot = _radial_rate(u, v, rp, f) if r > 0.0 else 0.0
+            rate = _circling_rate(rp, m.k1 * rp * r_dot, m.omega, m.limit)
+        return _uv_velocity(u, v, rp, f, rate)
+    rp, rate = table_state(t, m, tab)
+    return rhs_rp(u, v, rp, rate, m)
+
+
+@_jit
+def field_at(t, u, v, kappa, m, tab):
+    """:func:`rhs` as a callable kernel (the Python side's probe of an instance, and tests)."""
+    return rhs(t, u, v, kappa, m, tab)
 
 
 @_ijit
@@ -147,7 +271,7 @@ def _rms2(a, b):
 
 
 @_jit
-def initial_step(t0, u, v, fu, fv, t_bound, rtol, atol, kappa, m):
+def initial_step(t0, u, v, fu, fv, t_bound, rtol, atol, kappa, m, tab):
     """SciPy's ``select_initial_step`` for DOP853 (error estimator order 7)."""
     interval = abs(t_bound - t0)
     if interval == 0.0:
@@ -161,7 +285,7 @@ def initial_step(t0, u, v, fu, fv, t_bound, rtol, atol, kappa, m):
     else:
         h0 = 0.01 * d0 / d1
     h0 = min(h0, interval)
-    f1u, f1v = rhs(t0 + h0, u + h0 * fu, v + h0 * fv, kappa, m)
+    f1u, f1v = rhs(t0 + h0, u + h0 * fu, v + h0 * fv, kappa, m, tab)
     d2 = _rms2((f1u - fu) / su, (f1v - fv) / sv) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
@@ -171,7 +295,7 @@ def initial_step(t0, u, v, fu, fv, t_bound, rtol, atol, kappa, m):
 
 
 @_jit
-def dop853_step(t, u, v, fu, fv, h, Ku, Kv, kappa, m):
+def dop853_step(t, u, v, fu, fv, h, Ku, Kv, kappa, m, tab):
     """One DOP853 step of size h; returns (u_new, v_new, fu_new, fv_new); stages in Ku, Kv.
 
     Same arithmetic as SciPy's ``rk_step``.
@@ -184,7 +308,7 @@ def dop853_step(t, u, v, fu, fv, h, Ku, Kv, kappa, m):
         for j in range(s):
             du += Ku[j] * A[s, j]
             dv += Kv[j] * A[s, j]
-        Ku[s], Kv[s] = rhs(t + C[s] * h, u + du * h, v + dv * h, kappa, m)
+        Ku[s], Kv[s] = rhs(t + C[s] * h, u + du * h, v + dv * h, kappa, m, tab)
     bu = 0.0
     bv = 0.0
     for j in range(N_STAGES):
@@ -192,7 +316,7 @@ def dop853_step(t, u, v, fu, fv, h, Ku, Kv, kappa, m):
         bv += Kv[j] * B[j]
     un = u + h * bu
     vn = v + h * bv
-    fun_, fvn = rhs(t + h, un, vn, kappa, m)
+    fun_, fvn = rhs(t + h, un, vn, kappa, m, tab)
     Ku[N_STAGES] = fun_
     Kv[N_STAGES] = fvn
     return un, vn, fun_, fvn
@@ -223,7 +347,7 @@ def error_norm(u, v, un, vn, h, Ku, Kv, rtol, atol):
 
 
 @_jit
-def advance(t, u, v, fu, fv, h_abs, t_bound, rtol, atol, Ku, Kv, kappa, m):
+def advance(t, u, v, fu, fv, h_abs, t_bound, rtol, atol, Ku, Kv, kappa, m, tab):
     """One accepted adaptive step towards t_bound, as SciPy's ``RungeKutta._step_impl``.
 
     Returns (ok, t_new, u, v, fu, fv, h_abs_next, n_rhs, n_rejected); ok is False if
@@ -244,7 +368,7 @@ def advance(t, u, v, fu, fv, h_abs, t_bound, rtol, atol, Ku, Kv, kappa, m):
             t_new = t_bound
         h = t_new - t
         h_abs = abs(h)
-        un, vn, fun_, fvn = dop853_step(t, u, v, fu, fv, h, Ku, Kv, kappa, m)
+        un, vn, fun_, fvn = dop853_step(t, u, v, fu, fv, h, Ku, Kv, kappa, m, tab)
         n_rhs += N_STAGES
         err = error_norm(u, v, un, vn, h, Ku, Kv, rtol, atol)
         if not (math.isfinite(un) and math.isfinite(vn) and math.isfinite(fun_) and math.isfinite(fvn)):
@@ -270,40 +394,41 @@ def advance(t, u, v, fu, fv, h_abs, t_bound, rtol, atol, Ku, Kv, kappa, m):
 
 
 @_jit
-def jacobian(u, v, rp, kappa, m):
+def jacobian(u, v, rp, kappa, m, tab):
     """Central-difference Jacobian of the autonomous field (rp < 0: r_p from the mode)."""
     hu = 1e-7 * max(1.0, abs(u))
     hv = 1e-7 * max(1.0, abs(v))
     if rp < 0.0:
-        a1, b1 = rhs(0.0, u + hu, v, kappa, m)
-        a2, b2 = rhs(0.0, u - hu, v, kappa, m)
-        a3, b3 = rhs(0.0, u, v + hv, kappa, m)
-        a4, b4 = rhs(0.0, u, v - hv, kappa, m)
+        a1, b1 = rhs(0.0, u + hu, v, kappa, m, tab)
+        a2, b2 = rhs(0.0, u - hu, v, kappa, m, tab)
+        a3, b3 = rhs(0.0, u, v + hv, kappa, m, tab)
+        a4, b4 = rhs(0.0, u, v - hv, kappa, m, tab)
     else:
-        a1, b1 = rhs_rp(u + hu, v, rp, m)
-        a2, b2 = rhs_rp(u - hu, v, rp, m)
-        a3, b3 = rhs_rp(u, v + hv, rp, m)
-        a4, b4 = rhs_rp(u, v - hv, rp, m)
+        rate = fixed_rate(rp, m)
+        a1, b1 = rhs_rp(u + hu, v, rp, rate, m)
+        a2, b2 = rhs_rp(u - hu, v, rp, rate, m)
+        a3, b3 = rhs_rp(u, v + hv, rp, rate, m)
+        a4, b4 = rhs_rp(u, v - hv, rp, rate, m)
     return (a1 - a2) / (2 * hu), (a3 - a4) / (2 * hv), (b1 - b2) / (2 * hu), (b3 - b4) / (2 * hv)
 
 
 @_jit
-def field(u, v, rp, kappa, m):
+def field(u, v, rp, kappa, m, tab):
     if rp < 0.0:
-        return rhs(0.0, u, v, kappa, m)
-    return rhs_rp(u, v, rp, m)
+        return rhs(0.0, u, v, kappa, m, tab)
+    return rhs_rp(u, v, rp, fixed_rate(rp, m), m)
 
 
 @_jit
-def newton(u, v, rp, kappa, m, max_move):
+def newton(u, v, rp, kappa, m, tab, max_move):
     """Newton iteration for an equilibrium of the autonomous field near (u, v).
 
     Returns (ok, u*, v*); fails if it moves farther than ``max_move`` or does not converge.
     """
     u0, v0 = u, v
     for _ in range(40):
-        fu, fv = field(u, v, rp, kappa, m)
-        j11, j12, j21, j22 = jacobian(u, v, rp, kappa, m)
+        fu, fv = field(u, v, rp, kappa, m, tab)
+        j11, j12, j21, j22 = jacobian(u, v, rp, kappa, m, tab)
         det = j11 * j22 - j12 * j21
         if det == 0.0 or not math.isfinite(det):
             return False, u, v
@@ -337,11 +462,14 @@ def lyapunov(j11, j12, j21, j22):
 
 
 @_jit
-def vdot_ok(us, vs, p11, p12, p22, level, rp, drp, kappa, m, n_angles, min_clearance):
+def vdot_ok(us, vs, p11, p12, p22, level, rp, drp, drp_dot, kappa, m, tab, n_angles, min_clearance):
     """V̇ = 2 δᵀ P f(x* + δ) < 0 at n_angles points of the ellipse δᵀ P δ = level?
 
     With ``drp > 0`` (fixed-radius field only) the check is made at r_p − drp, r_p and
-    r_p + drp: the follower field while the leader is still within drp of R*.
+    r_p + drp: the follower field while the leader is still within drp of R*. Under a
+    speed limit the frame's rate depends on ṙ_p too; the field is affine in the rate and
+    the rate falls with |ṙ_p|, so with ``drp_dot > 0`` (a bound on |ṙ_p|) each radius is
+    also checked at the slowest rate, circling_rate(r_p, drp_dot).
     """
     l11 = math.sqrt(p11)
     l21 = p12 / l11
@@ -359,21 +487,26 @@ def vdot_ok(us, vs, p11, p12, p22, level, rp, drp, kappa, m, n_angles, min_clear
             if q > 0 and drp <= 0.0:
                 break
             if rp < 0.0:
-                rp_here = pursuer_radius_at(0.0, x, y, kappa, m)
-                fu, fv = rhs(0.0, x, y, kappa, m)
+                rp_here = pursuer_radius_at(0.0, x, y, kappa, m, tab)
+                fu, fv = rhs(0.0, x, y, kappa, m, tab)
             else:
                 rp_here = rp + (q - 1.0) * drp if drp > 0.0 else rp
-                fu, fv = rhs_rp(x, y, rp_here, m)
+                fu, fv = rhs_rp(x, y, rp_here, fixed_rate(rp_here, m), m)
             if (x - rp_here) ** 2 + y * y < min_clearance * min_clearance:
                 return False
             vd = 2.0 * (d1 * (p11 * fu + p12 * fv) + d2 * (p12 * fu + p22 * fv))
             if not (vd < 0.0):
                 return False
+            if rp >= 0.0 and drp_dot > 0.0 and m.limit < math.inf:
+                fu, fv = rhs_rp(x, y, rp_here, _circling_rate(rp_here, drp_dot, m.omega, m.limit), m)
+                vd = 2.0 * (d1 * (p11 * fu + p12 * fv) + d2 * (p12 * fu + p22 * fv))
+                if not (vd < 0.0):
+                    return False
     return True
 
 
 @_jit
-def certify(u_guess, v_guess, rp, kappa, m, tol, drp, n_levels, n_angles):
+def certify(u_guess, v_guess, rp, kappa, m, tab, tol, drp, n_levels, n_angles):
     """Certify a stable equilibrium near (u_guess, v_guess) and its contracting ellipse.
 
     1. Newton finds x* with f(x*) = 0 (within 10·tol of the guess).
@@ -386,10 +519,10 @@ def certify(u_guess, v_guess, rp, kappa, m, tol, drp, n_levels, n_angles):
 
     Returns (ok, u*, v*, p11, p12, p22, c). rp < 0 means "r_p from the mode" (MODE_OWN).
     """
-    ok, us, vs = newton(u_guess, v_guess, rp, kappa, m, 10.0 * tol)
+    ok, us, vs = newton(u_guess, v_guess, rp, kappa, m, tab, 10.0 * tol)
     if not ok:
         return False, us, vs, 0.0, 0.0, 0.0, 0.0
-    j11, j12, j21, j22 = jacobian(us, vs, rp, kappa, m)
+    j11, j12, j21, j22 = jacobian(us, vs, rp, kappa, m, tab)
     tr = j11 + j22
     det = j11 * j22 - j12 * j21
     if not (tr < 0.0 and det > 0.0):
@@ -400,18 +533,18 @@ def certify(u_guess, v_guess, rp, kappa, m, tol, drp, n_levels, n_angles):
     half_tr = 0.5 * (p11 + p22)
     lam_max = half_tr + math.sqrt(max(0.0, half_tr * half_tr - (p11 * p22 - p12 * p12)))
     s_cap = lam_max * tol * tol
-    rp_star = pursuer_radius_at(0.0, us, vs, kappa, m) if rp < 0.0 else rp
+    rp_star = pursuer_radius_at(0.0, us, vs, kappa, m, tab) if rp < 0.0 else rp
     clearance = 0.5 * math.sqrt((us - rp_star) ** 2 + vs * vs)
     c = 0.0
     for j in range(n_levels - 1, -1, -1):
         level = s_cap * 2.0 ** (-j)
-        if not vdot_ok(us, vs, p11, p12, p22, level, rp, 0.0, kappa, m, n_angles, clearance):
+        if not vdot_ok(us, vs, p11, p12, p22, level, rp, 0.0, 0.0, kappa, m, tab, n_angles, clearance):
             break
         c = level
     if c == 0.0:
         return False, us, vs, p11, p12, p22, 0.0
     if drp > 0.0:
-        if not vdot_ok(us, vs, p11, p12, p22, c, rp, drp, kappa, m, n_angles, clearance):
+        if not vdot_ok(us, vs, p11, p12, p22, c, rp, drp, 0.0, kappa, m, tab, n_angles, clearance):
             return False, us, vs, p11, p12, p22, 0.0
     return True, us, vs, p11, p12, p22, c
 
@@ -420,7 +553,7 @@ def certify(u_guess, v_guess, rp, kappa, m, tol, drp, n_levels, n_angles):
 
 
 @_jit
-def solve_label(u0, v0, kappa, t_final, t_valid, rtol, atol, max_steps, m, targets, own_certify,
+def solve_label(u0, v0, kappa, t_final, t_valid, rtol, atol, max_steps, m, tab, targets, own_certify,
                 settle_tol, escape_radius, escape_rule, rpmax_table, collide_d, n_levels, n_angles):
     """Integrate one evader until it settles, escapes, collides or reaches t_final.
 
@@ -438,12 +571,12 @@ def solve_label(u0, v0, kappa, t_final, t_valid, rtol, atol, max_steps, m, targe
     t = 0.0
     u = u0
     v = v0
-    fu, fv = rhs(t, u, v, kappa, m)
+    fu, fv = rhs(t, u, v, kappa, m, tab)
     n_rhs = 1
     n_steps = 0
     n_rej = 0
     t_end = min(t_final, t_valid)
-    h_abs = initial_step(t, u, v, fu, fv, t_end, rtol, atol, kappa, m)
+    h_abs = initial_step(t, u, v, fu, fv, t_end, rtol, atol, kappa, m, tab)
     n_rhs += 1
     tol2 = settle_tol * settle_tol
     # the trajectory's own certificate (own_certify)
@@ -458,16 +591,16 @@ def solve_label(u0, v0, kappa, t_final, t_valid, rtol, atol, max_steps, m, targe
     n_tab = rpmax_table.shape[0]
     while True:
         # --- events at the current state
-        rp = pursuer_radius_at(t, u, v, kappa, m)
+        rp = pursuer_radius_at(t, u, v, kappa, m, tab)
         if (u - rp) ** 2 + v * v < collide_d * collide_d:
             return u, v, t, COLLIDED, LABEL_COLLIDED, n_steps, n_rhs, n_rej
         r = math.sqrt(u * u + v * v)
         if r >= escape_radius:
             return u, v, t, ESCAPED, LABEL_ESCAPED, n_steps, n_rhs, n_rej
-        if escape_rule == ESCAPE_OUTSIDE_FIXED and r >= m[1]:
+        if escape_rule == ESCAPE_OUTSIDE_FIXED and r >= m.rp_fixed:
             return u, v, t, ESCAPED, LABEL_ESCAPED, n_steps, n_rhs, n_rej
         if escape_rule == ESCAPE_OUTSIDE_TABLE:
-            if r >= rpmax_table[table_index(t, m[6], n_tab)]:
+            if r >= rpmax_table[table_index(t, m.dt, n_tab)]:
                 return u, v, t, ESCAPED, LABEL_ESCAPED, n_steps, n_rhs, n_rej
         for j in range(targets.shape[0]):
             if t >= targets[j, 6]:
@@ -480,14 +613,14 @@ def solve_label(u0, v0, kappa, t_final, t_valid, rtol, atol, max_steps, m, targe
         if own_certify:
             if not have_own and n_steps >= next_try:
                 next_try = n_steps + 8
-                j11, j12, j21, j22 = jacobian(u, v, -1.0, kappa, m)
+                j11, j12, j21, j22 = jacobian(u, v, -1.0, kappa, m, tab)
                 n_rhs += 4
                 det = j11 * j22 - j12 * j21
                 if det != 0.0:
                     su = (j22 * fu - j12 * fv) / det
                     sv = (-j21 * fu + j11 * fv) / det
                     if su * su + sv * sv <= tol2:
-                        ok, ou, ov, o11, o12, o22, oc = certify(u, v, -1.0, kappa, m, settle_tol, 0.0,
+                        ok, ou, ov, o11, o12, o22, oc = certify(u, v, -1.0, kappa, m, tab, settle_tol, 0.0,
                                                                 n_levels, n_angles)
                         n_rhs += 200 + n_levels * n_angles
                         have_own = ok
@@ -503,7 +636,7 @@ def solve_label(u0, v0, kappa, t_final, t_valid, rtol, atol, max_steps, m, targe
             return u, v, t, T_FINAL, LABEL_UNDECIDED, n_steps, n_rhs, n_rej
         if n_steps >= max_steps:
             return u, v, t, MAX_STEPS, LABEL_UNDECIDED, n_steps, n_rhs, n_rej
-        ok, t, u, v, fu, fv, h_abs, nr, nj = advance(t, u, v, fu, fv, h_abs, t_end, rtol, atol, Ku, Kv, kappa, m)
+        ok, t, u, v, fu, fv, h_abs, nr, nj = advance(t, u, v, fu, fv, h_abs, t_end, rtol, atol, Ku, Kv, kappa, m, tab)
         n_rhs += nr
         n_rej += nj
         if not ok:
@@ -512,13 +645,15 @@ def solve_label(u0, v0, kappa, t_final, t_valid, rtol, atol, max_steps, m, targe
 
 
 @_pjit
-def batch_label(u0, v0, kappa, t_final, t_valid, rtol, atol, max_steps, m, targets, own_certify, settle_tol,
+def batch_label(u0, v0, kappa, t_final, t_valid, rtol, atol, max_steps, model, tab, targets, own_certify, settle_tol,
                 escape_radius, escape_rule, rpmax_table, collide_d, n_levels, n_angles,
                 out_u, out_v, out_t, out_status, out_label, out_steps, out_rhs, out_rej):
-    """:func:`solve_label` for every initial condition, in parallel; κ and escape radius per trajectory."""
+    """:func:`solve_label` for every initial condition, in parallel; κ and escape radius per trajectory.
+
+    ``model`` is a one-element array of :data:`MODEL_DTYPE` (a record cannot enter a parallel loop)."""
     n = u0.shape[0]
     for i in numba.prange(n):
-        res = solve_label(u0[i], v0[i], kappa[i], t_final, t_valid, rtol, atol, max_steps, m, targets,
+        res = solve_label(u0[i], v0[i], kappa[i], t_final, t_valid, rtol, atol, max_steps, model[0], tab, targets,
                           own_certify, settle_tol, escape_radius[i], escape_rule, rpmax_table, collide_d,
                           n_levels, n_angles)
         out_u[i] = res[0]
@@ -532,7 +667,7 @@ def batch_label(u0, v0, kappa, t_final, t_valid, rtol, atol, max_steps, m, targe
 
 
 @_jit
-def solve_outputs(u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m, collide_d, escape_radius, out, col):
+def solve_outputs(u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m, tab, collide_d, escape_radius, out, col):
     """Integrate one evader and write its state at the times ``t_out`` into out[:, col, :].
 
     Steps are shortened to land exactly on every output time. A collision (closer
@@ -546,12 +681,12 @@ def solve_outputs(u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m, colli
     t = 0.0
     u = u0
     v = v0
-    fu, fv = rhs(t, u, v, kappa, m)
+    fu, fv = rhs(t, u, v, kappa, m, tab)
     n_rhs = 1
     n_steps = 0
     n_out = t_out.shape[0]
     t_last = min(t_out[n_out - 1], t_valid)
-    h_abs = initial_step(t, u, v, fu, fv, t_last, rtol, atol, kappa, m) if t_last > 0.0 else 1.0
+    h_abs = initial_step(t, u, v, fu, fv, t_last, rtol, atol, kappa, m, tab) if t_last > 0.0 else 1.0
     n_rhs += 1
     esc_t = math.inf
     k = 0
@@ -564,7 +699,7 @@ def solve_outputs(u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m, colli
             k += 1
         if k >= n_out:
             break
-        rp = pursuer_radius_at(t, u, v, kappa, m)
+        rp = pursuer_radius_at(t, u, v, kappa, m, tab)
         if (u - rp) ** 2 + v * v < collide_d * collide_d:
             status = COLLIDED
             t_ev = t
@@ -580,7 +715,7 @@ def solve_outputs(u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m, colli
             t_ev = t
             break
         bound = min(t_out[k], t_valid)
-        ok, t, u, v, fu, fv, h_abs, nr, nj = advance(t, u, v, fu, fv, h_abs, bound, rtol, atol, Ku, Kv, kappa, m)
+        ok, t, u, v, fu, fv, h_abs, nr, nj = advance(t, u, v, fu, fv, h_abs, bound, rtol, atol, Ku, Kv, kappa, m, tab)
         n_rhs += nr
         if not ok:
             status = STEP_FAILED
@@ -595,32 +730,17 @@ def solve_outputs(u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m, colli
 
 
 @_pjit
-def batch_outputs(u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m, collide_d, escape_radius, out,
+def batch_outputs(u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, model, tab, collide_d, escape_radius, out,
                   out_status, out_tev, out_tesc, out_steps, out_rhs):
     n = u0.shape[0]
     for i in numba.prange(n):
-        res = solve_outputs(u0[i], v0[i], kappa, t_out, t_valid, rtol, atol, max_steps, m, collide_d,
+        res = solve_outputs(u0[i], v0[i], kappa, t_out, t_valid, rtol, atol, max_steps, model[0], tab, collide_d,
                             escape_radius, out, i)
         out_status[i] = res[0]
         out_tev[i] = res[1]
         out_tesc[i] = res[2]
         out_steps[i] = res[3]
         out_rhs[i] = res[4]
-
-
-@_jit
-def fixed_step_solve(u0, v0, h, n_steps, kappa, m):
-    """n_steps DOP853 steps of size h (no error control): for the convergence-order test."""
-    Ku = np.empty(N_STAGES + 1)
-    Kv = np.empty(N_STAGES + 1)
-    t = 0.0
-    u = u0
-    v = v0
-    fu, fv = rhs(t, u, v, kappa, m)
-    for _ in range(n_steps):
-        u, v, fu, fv = dop853_step(t, u, v, fu, fv, h, Ku, Kv, kappa, m)
-        t += h
-    return u, v
 
 
 # --------------------------------------------------------------------------- interleaved lanes
@@ -632,24 +752,24 @@ BLOCK = 64
 
 
 @_jit
-def lanes_step(idx, t, u, v, fu, fv, hh, t_new, h_abs, un, vn, Ku, Kv, RP, rej, fresh, nst, nrh, nrj, rtol, atol, kap,
-               m):
+def lanes_step(idx, t, u, v, fu, fv, hh, t_new, h_abs, un, vn, Ku, Kv, RP, RT, rej, fresh, nst, nrh, nrj, rtol, atol,
+               kap, m, tab):
     """One step attempt (of size hh[l], to t_new[l]) for every active lane (idx[l] ≥ 0):
     the DOP853 stages with the lanes interleaved, then SciPy's accept/reject rule per
     lane. Accepted lanes get the new state and ``fresh`` set; rejected ones a smaller
     h_abs and ``rej`` set. Same arithmetic as :func:`advance`, lane by lane.
 
-    For followers the pursuer radius at the 12 stage times depends on time only, so
-    it is read from the table for all stages first (``RP``), off the stages' chain
-    of dependencies."""
-    table = m[0] == MODE_TABLE
+    For followers the pursuer radius and the frame's rate at the 12 stage times depend
+    on time only, so they are read from the table for all stages first (``RP``, ``RT``),
+    off the stages' chain of dependencies."""
+    table = m.mode == MODE_TABLE
     for l in range(idx.shape[0]):
         Ku[0, l] = fu[l]
         Kv[0, l] = fv[l]
         if table and idx[l] >= 0:
             for s in range(1, N_STAGES):
-                RP[s, l] = hermite_poly(t[l] + C[s] * hh[l], m[1], m[7])
-            RP[N_STAGES, l] = hermite_poly(t[l] + hh[l], m[1], m[7])
+                RP[s, l], RT[s, l] = table_state(t[l] + C[s] * hh[l], m, tab)
+            RP[N_STAGES, l], RT[N_STAGES, l] = table_state(t[l] + hh[l], m, tab)
     for s in range(1, N_STAGES):
         for l in range(idx.shape[0]):
             if idx[l] >= 0:
@@ -660,9 +780,9 @@ def lanes_step(idx, t, u, v, fu, fv, hh, t_new, h_abs, un, vn, Ku, Kv, RP, rej, 
                     dv += Kv[j, l] * A[s, j]
                 h = hh[l]
                 if table:
-                    Ku[s, l], Kv[s, l] = rhs_rp(u[l] + du * h, v[l] + dv * h, RP[s, l], m)
+                    Ku[s, l], Kv[s, l] = rhs_rp(u[l] + du * h, v[l] + dv * h, RP[s, l], RT[s, l], m)
                 else:
-                    Ku[s, l], Kv[s, l] = rhs(t[l] + C[s] * h, u[l] + du * h, v[l] + dv * h, kap[l], m)
+                    Ku[s, l], Kv[s, l] = rhs(t[l] + C[s] * h, u[l] + du * h, v[l] + dv * h, kap[l], m, tab)
     for l in range(idx.shape[0]):
         if idx[l] >= 0:
             bu = 0.0
@@ -674,9 +794,9 @@ def lanes_step(idx, t, u, v, fu, fv, hh, t_new, h_abs, un, vn, Ku, Kv, RP, rej, 
             un[l] = u[l] + h * bu
             vn[l] = v[l] + h * bv
             if table:
-                Ku[N_STAGES, l], Kv[N_STAGES, l] = rhs_rp(un[l], vn[l], RP[N_STAGES, l], m)
+                Ku[N_STAGES, l], Kv[N_STAGES, l] = rhs_rp(un[l], vn[l], RP[N_STAGES, l], RT[N_STAGES, l], m)
             else:
-                Ku[N_STAGES, l], Kv[N_STAGES, l] = rhs(t[l] + h, un[l], vn[l], kap[l], m)
+                Ku[N_STAGES, l], Kv[N_STAGES, l] = rhs(t[l] + h, un[l], vn[l], kap[l], m, tab)
     # phase 3: error norms, accept or reject
     for l in range(idx.shape[0]):
         if idx[l] < 0:
@@ -732,17 +852,17 @@ def lanes_step(idx, t, u, v, fu, fv, hh, t_new, h_abs, un, vn, Ku, Kv, RP, rej, 
 
 
 @_jit
-def _lane_start(l, i, u0, v0, kappa, t_out, t_valid, rtol, atol, m, t, u, v, fu, fv, h_abs, kk, idx, nst, nrh,
+def _lane_start(l, i, u0, v0, kappa, t_out, t_valid, rtol, atol, m, tab, t, u, v, fu, fv, h_abs, kk, idx, nst, nrh,
                 esc, rej, fresh):
     t[l] = 0.0
     u[l] = u0[i]
     v[l] = v0[i]
-    a, b = rhs(0.0, u[l], v[l], kappa, m)
+    a, b = rhs(0.0, u[l], v[l], kappa, m, tab)
     fu[l] = a
     fv[l] = b
     n_out = t_out.shape[0]
     t_last = min(t_out[n_out - 1], t_valid)
-    h_abs[l] = initial_step(0.0, u[l], v[l], a, b, t_last, rtol, atol, kappa, m) if t_last > 0.0 else 1.0
+    h_abs[l] = initial_step(0.0, u[l], v[l], a, b, t_last, rtol, atol, kappa, m, tab) if t_last > 0.0 else 1.0
     nrh[l] = 2
     nst[l] = 0
     kk[l] = 0
@@ -769,7 +889,7 @@ def _lane_finish(l, status, t_ev, out, a, t, u, v, kk, idx, nst, nrh, esc, out_s
 
 
 @_jit
-def outputs_block(a, b, u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m, collide_d, escape_radius, out,
+def outputs_block(a, b, u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m, tab, collide_d, escape_radius, out,
                   out_status, out_tev, out_tesc, out_steps, out_rhs):
     """:func:`solve_outputs` for trajectories a..b−1, LANES at a time in lock step.
 
@@ -804,11 +924,12 @@ def outputs_block(a, b, u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m,
     nrj = np.zeros(L, dtype=np.int64)
     kap = np.full(L, kappa)
     RP = np.zeros((N_STAGES + 1, L))
+    RT = np.zeros((N_STAGES + 1, L))
     n_out = t_out.shape[0]
     nxt = a
     for l in range(L):
         if nxt < b:
-            _lane_start(l, nxt, u0, v0, kappa, t_out, t_valid, rtol, atol, m, t, u, v, fu, fv, h_abs, kk, idx,
+            _lane_start(l, nxt, u0, v0, kappa, t_out, t_valid, rtol, atol, m, tab, t, u, v, fu, fv, h_abs, kk, idx,
                         nst, nrh, esc, rej, fresh)
             nxt += 1
     while True:
@@ -827,7 +948,7 @@ def outputs_block(a, b, u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m,
                     if kk[l] >= n_out:
                         status = T_FINAL
                     else:
-                        rp = pursuer_radius_at(t[l], u[l], v[l], kappa, m)
+                        rp = pursuer_radius_at(t[l], u[l], v[l], kappa, m, tab)
                         if (u[l] - rp) ** 2 + v[l] * v[l] < collide_d * collide_d:
                             status = COLLIDED
                             t_ev = t[l]
@@ -844,7 +965,7 @@ def outputs_block(a, b, u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m,
                         _lane_finish(l, status, t_ev, out, a, t, u, v, kk, idx, nst, nrh, esc, out_status,
                                      out_tev, out_tesc, out_steps, out_rhs)
                         if nxt < b:
-                            _lane_start(l, nxt, u0, v0, kappa, t_out, t_valid, rtol, atol, m, t, u, v, fu, fv,
+                            _lane_start(l, nxt, u0, v0, kappa, t_out, t_valid, rtol, atol, m, tab, t, u, v, fu, fv,
                                         h_abs, kk, idx, nst, nrh, esc, rej, fresh)
                             nxt += 1
                         continue
@@ -858,7 +979,7 @@ def outputs_block(a, b, u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m,
                     _lane_finish(l, STEP_FAILED, t[l], out, a, t, u, v, kk, idx, nst, nrh, esc, out_status,
                                  out_tev, out_tesc, out_steps, out_rhs)
                     if nxt < b:
-                        _lane_start(l, nxt, u0, v0, kappa, t_out, t_valid, rtol, atol, m, t, u, v, fu, fv, h_abs,
+                        _lane_start(l, nxt, u0, v0, kappa, t_out, t_valid, rtol, atol, m, tab, t, u, v, fu, fv, h_abs,
                                     kk, idx, nst, nrh, esc, rej, fresh)
                         nxt += 1
                     continue
@@ -873,12 +994,12 @@ def outputs_block(a, b, u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m,
         if n_active == 0:
             break
         # phases 2 and 3: the stages of all lanes interleaved, then accept or reject
-        lanes_step(idx, t, u, v, fu, fv, hh, t_new, h_abs, un, vn, Ku, Kv, RP, rej, fresh, nst, nrh, nrj, rtol,
-                   atol, kap, m)
+        lanes_step(idx, t, u, v, fu, fv, hh, t_new, h_abs, un, vn, Ku, Kv, RP, RT, rej, fresh, nst, nrh, nrj, rtol,
+                   atol, kap, m, tab)
 
 
 @_pjit
-def batch_outputs_lanes(u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m, collide_d, escape_radius, out,
+def batch_outputs_lanes(u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, model, tab, collide_d, escape_radius, out,
                         out_status, out_tev, out_tesc, out_steps, out_rhs):
     """:func:`batch_outputs` with :func:`outputs_block` over blocks of BLOCK trajectories (same results)."""
     n = u0.shape[0]
@@ -886,6 +1007,6 @@ def batch_outputs_lanes(u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m,
     for q in numba.prange(n_blocks):
         a = q * BLOCK
         b = min(n, a + BLOCK)
-        outputs_block(a, b, u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, m, collide_d, escape_radius,
+        outputs_block(a, b, u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, model[0], tab, collide_d, escape_radius,
                       out[:, a:b, :], out_status[a:b], out_tev[a:b], out_tesc[a:b], out_steps[a:b], out_rhs[a:b])
 

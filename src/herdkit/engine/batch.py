@@ -1,22 +1,36 @@
-"""Python side of the engine: leader tables, certified targets, chunked parallel runs."""
+"""Python side of the engine: compiled models, leader tables, certified targets, chunked parallel runs.
+
+Every entry takes a :class:`~herdkit.model.Model` or a :class:`~herdkit.params.HerdingParams`
+(the paper's model, :func:`~herdkit.model.as_model`). A model reaches the kernels as an
+:class:`EngineModel`: one record of :data:`~herdkit.engine._kernels.MODEL_DTYPE` (the law's
+code and coefficients, the pursuer law, the speed limit, the mode and its data), the
+leader table's Hermite coefficients, and the kernels instance that runs it (the
+built-in one, or one compiled for a custom law, :mod:`herdkit.engine._instances`).
+"""
 
 from __future__ import annotations
 
 import contextlib
 import math
 from dataclasses import dataclass
-from typing import Callable, Iterator, Sequence
+from types import ModuleType
+from typing import Any, Callable, Iterator, Sequence
 
 import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._progress import Progress, reporter
-from ..dynamics import pursuer_radius, radial_velocity, rhs_uv
-from ..params import HerdingParams, default_collision_distance, default_escape_radius, default_settle_tol
+from ..dynamics import radial_velocity
+from ..model import Model, as_model
+from ..model import _formulas as F
+from ..params import HerdingParams
 from . import _kernels as K
+from ._instances import kernels_for
 
 __all__ = [
+    "EngineModel",
+    "engine_model",
     "LeaderTable",
     "Target",
     "leader_table",
@@ -38,8 +52,7 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
-_EMPTY = np.zeros(2)
-_EMPTY2 = np.zeros((1, 4))
+_NO_TABLE = np.zeros((1, 4))
 N_LEVELS = 31
 """Lyapunov levels checked by a certificate: s_cap·2^-j, j = 0…30 (radii down to 2^-15·tol)."""
 N_ANGLES = 48
@@ -107,24 +120,79 @@ def workers_context(workers: int | None) -> Iterator[int]:
 # --------------------------------------------------------------------------- models
 
 
-def fixed_model(params: HerdingParams, rp: float) -> tuple:
+@dataclass(frozen=True, eq=False)
+class EngineModel:
+    """A model as the kernels take it.
+
+    ``record`` is a one-element array of :data:`~herdkit.engine._kernels.MODEL_DTYPE`
+    (the parallel drivers take it so; serial kernels take ``m`` = ``record[0]``), ``tab``
+    the leader table's Hermite coefficients of r_p (a dummy (1, 4) array outside the
+    table mode) and ``kernels`` the compiled module that runs this model's law.
+    """
+
+    model: Model
+    record: np.ndarray
+    tab: np.ndarray
+    kernels: ModuleType
+
+    @property
+    def m(self) -> Any:
+        """The record itself (a ``numpy.void`` of MODEL_DTYPE), what the serial kernels take."""
+        return self.record[0]
+
+    @property
+    def mode(self) -> int:
+        return int(self.record["mode"][0])
+
+
+def engine_model(params: Any, mode: int, *, rp_fixed: float = math.nan, dt: float = 1.0,
+                 tab: np.ndarray | None = None) -> EngineModel:
+    """The compiled form of a Model or HerdingParams in one of the kernels' modes."""
+    model = as_model(params)
+    law, pursuer = model.evader, model.pursuer
+    rec = np.zeros(1, dtype=K.MODEL_DTYPE)
+    rec["mode"] = mode
+    rec["law"] = law.code
+    rec["a"], rec["b"], rec["c"] = law.coefficients
+    rec["R"] = pursuer.R
+    rec["omega"] = pursuer.omega
+    rec["k1"] = pursuer.k1
+    rec["feedback"] = model.feedback_code
+    rec["limit"] = pursuer.limit
+    rec["rp_fixed"] = rp_fixed
+    rec["dt"] = dt
+    rec["inv_dt"] = 1.0 / dt
+    table = _NO_TABLE if tab is None else np.ascontiguousarray(tab, dtype=float)
+    return EngineModel(model, rec, table, kernels_for(model))
+
+
+def fixed_model(params: Any, rp: float) -> EngineModel:
     """Evaders with the pursuer at the constant radius rp (the circle law: rp = R)."""
-    return (K.MODE_FIXED, float(rp), params.R, params.k1, params.k, params.omega, 1.0, _EMPTY2, _EMPTY)
+    return engine_model(params, K.MODE_FIXED, rp_fixed=float(rp))
 
 
-def circle_model(params: HerdingParams) -> tuple:
-    return fixed_model(params, params.R)
+def circle_model(params: Any) -> EngineModel:
+    return fixed_model(params, as_model(params).R)
 
 
-def own_model(params: HerdingParams) -> tuple:
+def own_model(params: Any) -> EngineModel:
     """The evader is the leader: r_p = R e^{k1 (r − κ)} of its own radius r."""
-    return (K.MODE_OWN, 0.0, params.R, params.k1, params.k, params.omega, 1.0, _EMPTY2, _EMPTY)
+    return engine_model(params, K.MODE_OWN)
 
 
-def table_model(params: HerdingParams, table: "LeaderTable") -> tuple:
+def table_model(params: Any, table: "LeaderTable") -> EngineModel:
     """Followers of a leader whose radius is read from ``table``."""
-    return (K.MODE_TABLE, 1.0 / table.dt, params.R, params.k1, params.k, params.omega, table.dt, table.rp_coef,
-            _EMPTY)
+    return engine_model(params, K.MODE_TABLE, dt=table.dt, tab=table.rp_coef)
+
+
+def check_independent(model: Model, what: str) -> None:
+    """Refuse followers of a shared leader table when the model couples the evaders."""
+    if model.couples_evaders:
+        why = "repulsion between evaders" if model.repulsion is not None else "feedback from the farthest evader now"
+        raise ValueError(
+            f"{what} cannot share one leader's table under this model ({why}: every evader may drive the "
+            f"others); it needs the coupled engine, which integrates the evaders together."
+        )
 
 
 # --------------------------------------------------------------------------- targets
@@ -178,7 +246,7 @@ class Target:
 
 
 def certify_target(
-    params: HerdingParams,
+    params: Model | HerdingParams,
     u: float,
     v: float,
     *,
@@ -189,22 +257,25 @@ def certify_target(
 ) -> Target:
     """Polish an equilibrium guess by Newton and certify it (see ``_kernels.certify``).
 
-    ``rp`` given: the field with the pursuer fixed at radius rp; otherwise the
-    leader's own field with this κ. A guess that is not near an equilibrium raises.
+    ``rp`` given: the field with the pursuer fixed at radius rp (and, under a speed
+    limit, circling at its rate there); otherwise the leader's own field with this κ.
+    A guess that is not near an equilibrium raises.
     """
+    model = as_model(params)
     if rp is None:
-        m, rp_arg = own_model(params), -1.0
+        em, rp_arg = own_model(model), -1.0
     else:
-        m, rp_arg = fixed_model(params, rp), float(rp)
-    ok, us, vs, p11, p12, p22, c = K.certify(float(u), float(v), rp_arg, float(kappa), m, float(tol), float(drp),
-                                            N_LEVELS, N_ANGLES)
+        em, rp_arg = fixed_model(model, rp), float(rp)
+    ker = em.kernels
+    ok, us, vs, p11, p12, p22, c = ker.certify(float(u), float(v), rp_arg, float(kappa), em.m, em.tab, float(tol),
+                                              float(drp), N_LEVELS, N_ANGLES)
     if not ok:
-        found, us, vs = K.newton(float(u), float(v), rp_arg, float(kappa), m, 10.0 * tol + 1e-3)
+        found, us, vs = ker.newton(float(u), float(v), rp_arg, float(kappa), em.m, em.tab, 10.0 * tol + 1e-3)
         if not found:
             raise ValueError(f"no equilibrium of the field near (u, v) = ({u:.6g}, {v:.6g}).")
-        rp_star = float(pursuer_radius(math.hypot(us, vs), params, kappa)) if rp is None else float(rp)
+        rp_star = float(model.pursuer_radius(math.hypot(us, vs), kappa)) if rp is None else float(rp)
         return Target(float(us), float(vs), False, rp_star, tol=tol)
-    rp_star = float(pursuer_radius(math.hypot(us, vs), params, kappa)) if rp is None else float(rp)
+    rp_star = float(model.pursuer_radius(math.hypot(us, vs), kappa)) if rp is None else float(rp)
     return Target(float(us), float(vs), True, rp_star, (float(p11), float(p12), float(p22)), float(c), 0.0, tol)
 
 
@@ -227,9 +298,16 @@ class LeaderTable:
     ellipse of its equilibrium ``equilibrium``; ``drp[i]`` bounds |r_p(s) − R*| for
     all s ≥ t_i (inf before settling) and ``rpmax[i]`` bounds r_p(s) for all s ≥ t_i
     (inf if the leader never settles): an evader with r ≥ rpmax has ṙ > 0 for ever.
+    ``rpdot_max[i]`` bounds |ṙ_p(s)| of the interpolant for s ≥ t_i (what the
+    followers' circling rate depends on under a speed limit).
+
+    The pursuer's angle: ``theta[i]`` = θ(t_i) and ``theta_dot[i]`` = θ̇(t_i). Without a
+    speed limit θ = ωt exactly; with one, θ̇ = circling_rate(r_p, ṙ_p, ω, v) of the
+    interpolant the followers read, integrated interval by interval (5-point
+    Gauss–Legendre), so that θ(t) is the angle of the frame their (u, v) turn with.
     """
 
-    params: HerdingParams
+    model: Model
     kappa: float
     start: tuple[float, float]
     dt: float
@@ -242,11 +320,19 @@ class LeaderTable:
     rp_coef: Array
     drp: Array
     rpmax: Array
+    rpdot_max: Array
+    theta: Array
+    theta_dot: Array
     t_valid: float
     status: int
     settle_time: float
     equilibrium: Target | None
     n_rhs: int
+
+    @property
+    def params(self) -> HerdingParams:
+        """The paper's parameters of the table's model (ValueError for any other model)."""
+        return self.model.params
 
     @property
     def settled(self) -> bool:
@@ -266,9 +352,56 @@ class LeaderTable:
         tt = np.atleast_1d(np.asarray(t, dtype=float))
         return np.array([K.hermite_poly(x, 1.0 / self.dt, self.rp_coef) for x in tt]).reshape(np.shape(t))
 
+    def theta_at(self, t: ArrayLike) -> Array:
+        """The pursuer's angle θ(t): ωt exactly without a speed limit, else Hermite interpolation on (θ, θ̇)."""
+        tt = np.asarray(t, dtype=float)
+        if self.model.pursuer.speed_limit is None:
+            return self.model.omega * tt
+        coef = K.hermite_coefficients(self.dt, self.theta, self.theta_dot)
+        return _hermite_eval(coef, 1.0 / self.dt, tt)
+
+
+def _hermite_eval(coef: Array, inv_dt: float, t: Array) -> Array:
+    """:func:`_kernels.hermite_poly` on arrays of times (NumPy)."""
+    x = np.asarray(t, dtype=float) * inv_dt
+    i = np.clip(np.where(x > 0.0, x, 0.0).astype(np.int64), 0, coef.shape[0] - 1)
+    s = x - i
+    c = coef[i]
+    return c[..., 0] + s * (c[..., 1] + s * (c[..., 2] + s * c[..., 3]))
+
+
+_GAUSS_S, _GAUSS_W = np.polynomial.legendre.leggauss(5)
+_GAUSS_S = 0.5 * (_GAUSS_S + 1.0)  # nodes and weights on [0, 1]
+_GAUSS_W = 0.5 * _GAUSS_W
+
+
+def _pursuer_angle(model: Model, grid: Array, dt: float, coef: Array) -> Array:
+    """θ(t_i): ωt exactly without a limit; otherwise ∫ circling_rate(r_p, ṙ_p) of the interpolant, per interval."""
+    p = model.pursuer
+    if p.speed_limit is None:
+        return p.omega * grid
+    s = _GAUSS_S[None, :]
+    c = coef[:, None, :]
+    rp_q = c[..., 0] + s * (c[..., 1] + s * (c[..., 2] + s * c[..., 3]))
+    rpd_q = (c[..., 1] + s * (2.0 * c[..., 2] + 3.0 * s * c[..., 3])) / dt
+    rate_q = F.circling_rate(rp_q, rpd_q, p.omega, p.limit)
+    steps = dt * (rate_q @ _GAUSS_W)
+    return np.concatenate([[0.0], np.cumsum(steps)])
+
+
+def _slope_bound(coef: Array, dt: float) -> Array:
+    """max |d/dt| of the Hermite interpolant on each interval (a quadratic in s: endpoints and vertex)."""
+    c1, c2, c3 = coef[:, 1], coef[:, 2], coef[:, 3]
+    ends = np.maximum(np.abs(c1), np.abs(c1 + 2.0 * c2 + 3.0 * c3))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sv = np.where(c3 != 0.0, -c2 / (3.0 * c3), -1.0)
+    inner = (sv > 0.0) & (sv < 1.0)
+    vertex = np.abs(c1 + sv * (2.0 * c2 + 3.0 * sv * c3))
+    return np.where(inner, np.maximum(ends, vertex), ends) / dt
+
 
 def leader_table(
-    params: HerdingParams,
+    params: Model | HerdingParams,
     leader: ArrayLike,
     t_final: float,
     *,
@@ -284,6 +417,7 @@ def leader_table(
 
     ``kappa`` defaults to the leader's initial radius (it is the farthest evader).
     """
+    model = as_model(params)
     u0, v0 = (float(x) for x in np.asarray(leader, dtype=float).reshape(2))
     kappa = math.hypot(u0, v0) if kappa is None else float(kappa)
     t_final = float(t_final)
@@ -294,15 +428,15 @@ def leader_table(
     dt = t_final / (n - 1)
     grid = np.arange(n) * dt
     grid[-1] = t_final
-    settle_tol = default_settle_tol(params) if settle_tol is None else float(settle_tol)
-    delta = default_collision_distance(params) if collision_distance is None else float(collision_distance)
-    esc = default_escape_radius(params, kappa) if escape_radius is None else float(escape_radius)
-    if params.is_circle_law:
-        esc = min(esc, params.R)
-    m = own_model(params)
+    settle_tol = model.default_settle_tol() if settle_tol is None else float(settle_tol)
+    delta = model.default_collision_distance() if collision_distance is None else float(collision_distance)
+    esc = model.default_escape_radius(kappa) if escape_radius is None else float(escape_radius)
+    if model.is_circle_law:
+        esc = min(esc, model.R)
+    em = own_model(model)
     out = np.empty((n, 1, 2))
-    status, t_ev, t_esc, _, n_rhs = K.solve_outputs(u0, v0, kappa, grid, math.inf, rtol, atol, LEADER_MAX_STEPS, m, delta,
-                                                    esc, out, 0)
+    status, t_ev, t_esc, _, n_rhs = em.kernels.solve_outputs(u0, v0, kappa, grid, math.inf, rtol, atol, LEADER_MAX_STEPS,
+                                                             em.m, em.tab, delta, esc, out, 0)
     t_valid = t_final
     if status != K.T_FINAL:
         t_valid = float(t_ev)
@@ -310,15 +444,18 @@ def leader_table(
         t_valid = min(t_valid, float(t_esc))
     uv = out[:, 0, :]
     r = np.hypot(uv[:, 0], uv[:, 1])
-    dr = radial_velocity(uv, rhs_uv(uv[:, None, :], params, kappa, 0)[:, 0, :])
-    rp = pursuer_radius(r, params, kappa)
+    vel, rp, rp_dot, rate = model.field(uv[:, None, :], kappa, 0)
+    dr = radial_velocity(uv, vel[:, 0, :])
+    rp = np.ascontiguousarray(rp)
+    rp_dot = np.ascontiguousarray(rp_dot)
+    rp_coef = K.hermite_coefficients(dt, rp, rp_dot)
     drp = np.full(n, np.inf)
     rpmax = np.full(n, np.inf)
     settle_time = math.inf
     eq: Target | None = None
     if t_valid >= t_final:
         try:
-            cand = certify_target(params, uv[-1, 0], uv[-1, 1], kappa=kappa, tol=settle_tol)
+            cand = certify_target(model, uv[-1, 0], uv[-1, 1], kappa=kappa, tol=settle_tol)
         except ValueError:
             cand = None
         if cand is not None and cand.stable:
@@ -336,15 +473,19 @@ def leader_table(
                 vmax_future = np.maximum.accumulate(V[::-1])[::-1]
                 rho = np.sqrt(vmax_future / lam_min) * (1 + 1e-9) + 1e-12
                 r_star = eq.pursuer_radius
-                bound = r_star * np.expm1(params.k1 * rho)
+                # |r_p − R*| = R* |e^{k1 (r0 − r0*)} − 1| ≤ R* (e^{k1 ρ} − 1) for |r0 − r0*| ≤ ρ
+                bound = r_star * np.expm1(model.k1 * rho)
                 drp[i_l:] = bound[i_l:]
-                # r_p between samples: add one step's worth of |ṙp| (ṙp = k1 r_p ṙ0)
-                rp_hi = rp + dt * params.k1 * rp * np.abs(dr)
+                # r_p between samples: add one step's worth of |ṙp|
+                rp_hi = rp + dt * np.abs(rp_dot)
                 tail = r_star + bound[-1]
                 rpmax = np.maximum(np.maximum.accumulate(rp_hi[::-1])[::-1], tail)
                 rpmax[i_l:] = np.minimum(rpmax[i_l:], r_star + bound[i_l:] + 1e-12)
+    slope = _slope_bound(rp_coef, dt) * (1.0 + 1e-9) + 1e-15
+    rpdot_max = np.append(np.maximum.accumulate(slope[::-1])[::-1], abs(float(rp_dot[-1])))
+    theta = _pursuer_angle(model, grid, dt, rp_coef)
     return LeaderTable(
-        params=params,
+        model=model,
         kappa=kappa,
         start=(u0, v0),
         dt=dt,
@@ -352,11 +493,14 @@ def leader_table(
         uv=uv,
         r=np.ascontiguousarray(r),
         dr=np.ascontiguousarray(dr),
-        rp=np.ascontiguousarray(rp),
-        rp_dot=np.ascontiguousarray(params.k1 * rp * dr),
-        rp_coef=K.hermite_coefficients(dt, rp, params.k1 * rp * dr),
+        rp=rp,
+        rp_dot=rp_dot,
+        rp_coef=rp_coef,
         drp=drp,
         rpmax=np.ascontiguousarray(rpmax),
+        rpdot_max=rpdot_max,
+        theta=theta,
+        theta_dot=np.ascontiguousarray(rate),
         t_valid=t_valid,
         status=int(status),
         settle_time=settle_time,
@@ -365,23 +509,32 @@ def leader_table(
     )
 
 
-def follower_target(params: HerdingParams, table: LeaderTable, u: float, v: float, *, tol: float) -> Target:
+def follower_target(params: Model | HerdingParams, table: LeaderTable, u: float, v: float, *, tol: float) -> Target:
     """A follower's equilibrium with the leader settled (r_p → R*), with the time from
     which it may be used: the largest leader deviation drp for which the boundary of
     the certified ellipse still contracts is found by bisection; t_from is the first
-    table time with drp(t) ≤ that value."""
+    table time with drp(t) ≤ that value. Under a speed limit each candidate drp is
+    checked with the circling rate slowed by the largest |ṙ_p| the table still shows
+    from the first time its deviation is within drp (``rpdot_max``)."""
+    model = as_model(params)
     if not table.settled:
         raise ValueError("the leader does not settle within t_final, so followers have no equilibrium to reach.")
     r_star = table.pursuer_radius_star
-    base = certify_target(params, u, v, rp=r_star, tol=tol)
+    base = certify_target(model, u, v, rp=r_star, tol=tol)
     if not base.stable:
         return base
-    m = fixed_model(params, r_star)
+    em = fixed_model(model, r_star)
+    limited = model.pursuer.speed_limit is not None
     lo, hi = 0.0, 1e-2 * r_star
     for _ in range(40):
         mid = 0.5 * (lo + hi)
-        ok = K.vdot_ok(base.u, base.v, *base.P, base.level, r_star, mid, 0.0, m, N_ANGLES,
-                       0.5 * math.hypot(base.u - r_star, base.v))
+        drp_dot = 0.0
+        if limited:
+            within = np.flatnonzero(table.drp <= mid)
+            drp_dot = float(table.rpdot_max[within[0]]) if within.size else math.inf
+        ok = math.isfinite(drp_dot) and em.kernels.vdot_ok(
+            base.u, base.v, *base.P, base.level, r_star, mid, drp_dot, 0.0, em.m, em.tab, N_ANGLES,
+            0.5 * math.hypot(base.u - r_star, base.v))
         lo, hi = (mid, hi) if ok else (lo, mid)
     max_drp = lo
     good = np.flatnonzero(table.drp <= max_drp) if max_drp > 0 else np.array([], dtype=int)
@@ -397,7 +550,7 @@ def run_label(
     v0: Array,
     kappa: Array,
     *,
-    model: tuple,
+    model: EngineModel,
     t_final: float,
     t_valid: float = math.inf,
     rtol: float,
@@ -414,7 +567,8 @@ def run_label(
     chunk: int = DEFAULT_CHUNK,
     progress: Progress = None,
 ) -> dict[str, np.ndarray]:
-    """Run :func:`_kernels.solve_label` over all initial conditions, chunk by chunk, in parallel."""
+    """Run :func:`_kernels.solve_label` over all initial conditions, chunk by chunk, in parallel (``model``: an
+    :class:`EngineModel`, e.g. from :func:`circle_model`, :func:`own_model` or :func:`table_model`)."""
     n = u0.shape[0]
     out = {
         "u": np.empty(n),
@@ -435,8 +589,9 @@ def run_label(
     with workers_context(workers), reporter(progress, total=n, unit="traj", desc="herdkit engine") as bar:
         for a in range(0, n, chunk):
             b = min(n, a + chunk)
-            K.batch_label(u0[a:b], v0[a:b], kappa[a:b], float(t_final), float(t_valid), float(rtol), float(atol),
-                          int(max_steps), model, tarr, bool(own_certify), float(settle_tol), esc[a:b],
+            model.kernels.batch_label(
+                          u0[a:b], v0[a:b], kappa[a:b], float(t_final), float(t_valid), float(rtol), float(atol),
+                          int(max_steps), model.record, model.tab, tarr, bool(own_certify), float(settle_tol), esc[a:b],
                           int(escape_rule), rpm, float(collision_distance), N_LEVELS, N_ANGLES,
                           out["u"][a:b], out["v"][a:b], out["t"][a:b], out["status"][a:b], out["label"][a:b],
                           out["n_steps"][a:b], out["n_rhs"][a:b], out["n_rejected"][a:b])
@@ -451,7 +606,7 @@ def run_outputs(
     t_out: Array,
     out: np.ndarray,
     *,
-    model: tuple,
+    model: EngineModel,
     t_valid: float = math.inf,
     rtol: float,
     atol: float,
@@ -488,8 +643,9 @@ def run_outputs(
                 if block is None or block.shape[1] != b - a:
                     block = np.empty((t_out.size, b - a, 2))
                 target = block
-            K.batch_outputs_lanes(np.ascontiguousarray(u0[a:b]), np.ascontiguousarray(v0[a:b]), float(kappa), t_out,
-                            float(t_valid), float(rtol), float(atol), int(max_steps), model,
+            model.kernels.batch_outputs_lanes(
+                            np.ascontiguousarray(u0[a:b]), np.ascontiguousarray(v0[a:b]), float(kappa), t_out,
+                            float(t_valid), float(rtol), float(atol), int(max_steps), model.record, model.tab,
                             float(collision_distance), float(escape_radius), target, info["status"][a:b],
                             info["t_event"][a:b], info["t_escape"][a:b], info["n_steps"][a:b], info["n_rhs"][a:b])
             if sink is not None:

@@ -1,4 +1,10 @@
-"""Large flocks through the engine: outputs at requested times, memory bounded."""
+"""Large flocks through the engine: outputs at requested times, memory bounded.
+
+:func:`simulate_flock` takes a :class:`~herdkit.model.Model` or a :class:`~herdkit.params.HerdingParams`.
+Its evaders share one leader's table (or, under the circle law, need none), so a model
+that couples them (feedback from the farthest evader now under the spiral law, or
+repulsion) is refused for a flock of more than one: that needs the coupled engine.
+"""
 
 from __future__ import annotations
 
@@ -14,17 +20,18 @@ from numpy.typing import ArrayLike, NDArray
 from .. import frames
 from .._progress import Progress, check_progress
 from .._validate import integer, positive, tolerances
+from ..model import Model, as_model
+from ..model import _formulas as F
 from ..params import (
     HerdingParams,
     as_flock,
     check_atol,
     check_collision_distance,
     check_spiral_length,
-    default_escape_radius,
     kappa_of,
     leader_of,
 )
-from .batch import _check_workers, circle_model, leader_table, own_model, run_outputs, table_model
+from .batch import _check_workers, check_independent, circle_model, leader_table, own_model, run_outputs, table_model
 
 __all__ = ["FlockResult", "simulate_flock", "DEFAULT_MAX_MEMORY"]
 
@@ -49,9 +56,13 @@ class FlockResult:
     t_escape : (n,) first output-step time with r ≥ escape radius (inf if never);
         escaped evaders are integrated on.
     n_steps, n_rhs : (n,) work per evader.
+    params : the HerdingParams or Model given; ``model`` is its Model.
+    theta : (T,) the pursuer's angle θ(t) at the output times, the angle of the (u, v)
+        frame: ωt exactly without a speed limit, else the integral of the circling rate
+        (the leader table's θ, or min(ω, v/R)·t under the circle law).
     """
 
-    params: HerdingParams
+    params: HerdingParams | Model
     kappa: float
     leader: int
     t: NDArray[np.float64]
@@ -66,6 +77,8 @@ class FlockResult:
     path: Path | None
     seconds: float
     info: dict = field(default_factory=dict)
+    model: Model | None = None
+    theta: NDArray[np.float64] | None = None
 
     @property
     def n_evaders(self) -> int:
@@ -78,7 +91,10 @@ class FlockResult:
         if frame == "uv":
             return self.uv
         if frame == "xy":
-            return frames.uv_to_xy(self.uv, self.t[:, None], self.params.omega)
+            model = as_model(self.params) if self.model is None else self.model
+            if model.pursuer.speed_limit is None or self.theta is None:
+                return frames.uv_to_xy(self.uv, self.t[:, None], model.omega)
+            return frames.uv_to_xy(self.uv, self.theta[:, None], 1.0)
         raise ValueError(f"`frame` must be 'uv' or 'xy', got {frame!r}.")
 
 
@@ -87,7 +103,7 @@ DEFAULT_SAMPLES = 1001
 
 
 def simulate_flock(
-    params: HerdingParams,
+    params: HerdingParams | Model,
     evaders: ArrayLike,
     t_final: float,
     *,
@@ -121,11 +137,15 @@ def simulate_flock(
     many evenly spaced indices; or an index array), or stream the full output to
     ``out`` (a ``.npy`` file written chunk by chunk through a memory map, renamed
     into place when complete). The final state of every evader is always returned.
+
+    ``params`` is a HerdingParams (the paper's model) or a Model; a Model that couples
+    the evaders is refused for more than one evader (see the module docstring).
     """
-    if not isinstance(params, HerdingParams):
-        raise TypeError(f"`params` must be a HerdingParams, got {type(params).__name__}.")
+    model = as_model(params)
     flock = as_flock(evaders)
     n = flock.shape[0]
+    if n > 1:
+        check_independent(model, "the evaders of a flock")
     t_final = positive("t_final", t_final)
     if t_eval is None:
         t_out = np.linspace(0.0, t_final, DEFAULT_SAMPLES)
@@ -143,16 +163,16 @@ def simulate_flock(
         if t_out[-1] < t_final:
             t_out = np.append(t_out, t_final)
     rtol, atol = tolerances(rtol, atol)
-    delta = check_collision_distance(params, collision_distance)
+    delta = check_collision_distance(model, collision_distance)
     check_atol(atol, collision_distance=delta)
     _check_workers(workers)
     check_progress(progress)
     max_memory = integer("max_memory", max_memory, minimum=1)
     leader = leader_of(flock)
     kappa = kappa_of(flock)
-    check_spiral_length(params, "evaders", kappa)
+    check_spiral_length(model, "evaders", kappa)
     if escape_radius is None:
-        esc = params.R if params.is_circle_law else default_escape_radius(params, kappa)
+        esc = model.R if model.is_circle_law else model.default_escape_radius(kappa)
     else:
         esc = positive("escape_radius", escape_radius)
     if out is not None and store is not None:
@@ -176,14 +196,20 @@ def simulate_flock(
         )
     t_start = time.perf_counter()
     info: dict = {}
-    if params.is_circle_law:
-        model = circle_model(params)
+    pursuer = model.pursuer
+    if model.is_circle_law:
+        em = circle_model(model)
         t_valid = math.inf
+        if pursuer.speed_limit is None:
+            theta = pursuer.omega * t_out
+        else:
+            theta = float(F.circling_rate(model.R, 0.0, pursuer.omega, pursuer.limit)) * t_out
     else:
-        table = leader_table(params, flock[leader], t_final, kappa=kappa, collision_distance=delta,
+        table = leader_table(model, flock[leader], t_final, kappa=kappa, collision_distance=delta,
                              escape_radius=escape_radius)
-        model = table_model(params, table)
+        em = table_model(model, table)
         t_valid = table.t_valid if table.t_valid < t_final else math.inf
+        theta = table.theta_at(t_out)
         info.update(leader_settle_time=table.settle_time, leader_n_rhs=table.n_rhs, table_dt=table.dt)
     final = np.empty((n, 2))
     path = None
@@ -210,9 +236,9 @@ def simulate_flock(
 
     try:
         res = run_outputs(flock[:, 0], flock[:, 1], kappa, t_out, uv if (out is None and store is None) else None,
-                          model=model, t_valid=t_valid, rtol=rtol, atol=atol, collision_distance=delta,
+                          model=em, t_valid=t_valid, rtol=rtol, atol=atol, collision_distance=delta,
                           escape_radius=esc, workers=workers, progress=progress, sink=sink)
-        if not params.is_circle_law:
+        if not model.is_circle_law:
             # The leader drives the pursuer: integrate it in its own closed loop (r_p from its own radius).
             # Against the table it would be open loop, where its equilibrium can be a saddle (k1 R* large)
             # and rounding errors grow exponentially.
@@ -222,7 +248,7 @@ def simulate_flock(
                     uv[:, leader, :] = block[:, 0, :]
 
             own = run_outputs(flock[leader:leader + 1, 0].copy(), flock[leader:leader + 1, 1].copy(), kappa, t_out,
-                              None, model=own_model(params), rtol=rtol, atol=atol, collision_distance=delta,
+                              None, model=own_model(model), rtol=rtol, atol=atol, collision_distance=delta,
                               escape_radius=esc, workers=1, sink=leader_sink)
             for key in res:
                 res[key][leader] = own[key][0]
@@ -250,4 +276,6 @@ def simulate_flock(
         path=path,
         seconds=time.perf_counter() - t_start,
         info=info,
+        model=model,
+        theta=theta,
     )

@@ -15,6 +15,12 @@ ellipse (V = δᵀPδ with P J + Jᵀ P = −I, V̇ < 0 checked on nested ellips
 the one containing the settle_tol ball), so the trajectory cannot leave again.
 For followers the target is only used from the time the leader's remaining
 deviation is small enough for the ellipse boundary still to contract.
+
+Every entry takes a :class:`~herdkit.model.Model` or a :class:`~herdkit.params.HerdingParams`
+(the paper's model). Each trajectory is one evader on its own: the farthest case and
+the circle law need nothing else, whatever the model's feedback; followers of a shared
+leader table are refused when the model couples the evaders (the coupled engine is
+needed there).
 """
 
 from __future__ import annotations
@@ -30,19 +36,20 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._progress import Progress
 from .._validate import integer, positive, tolerances
+from ..model import Model, as_model
 from ..params import (
     HerdingParams,
     check_atol,
     check_collision_distance,
     check_settle_tol,
     check_spiral_length,
-    default_escape_radius,
 )
 from . import _kernels as K
 from .batch import (
     LeaderTable,
     Target,
     certify_target,
+    check_independent,
     circle_model,
     follower_target,
     own_model,
@@ -160,15 +167,15 @@ def as_points(points: ArrayLike, name: str = "points") -> Array:
     return np.ascontiguousarray(p)
 
 
-def _options(params: HerdingParams, *, t_final, rtol, atol, settle_tol, collision_distance, max_steps, workers,
-             progress) -> tuple[float, float, float, float, float, int]:
-    """The labelling options validated once, with the same rules as :func:`herdkit.basin` and :func:`herdkit.simulate`."""
-    if not isinstance(params, HerdingParams):
-        raise TypeError(f"`params` must be a HerdingParams, got {type(params).__name__}.")
+def _options(params: Model | HerdingParams, *, t_final, rtol, atol, settle_tol, collision_distance, max_steps,
+             workers, progress) -> tuple[Model, float, float, float, float, float, int]:
+    """The model and the labelling options validated once, with the same rules as :func:`herdkit.basin` and
+    :func:`herdkit.simulate`."""
+    model = as_model(params)
     t_final = positive("t_final", t_final)
     rtol, atol = tolerances(rtol, atol)
-    tol = check_settle_tol(params, settle_tol)
-    delta = check_collision_distance(params, collision_distance)
+    tol = check_settle_tol(model, settle_tol)
+    delta = check_collision_distance(model, collision_distance)
     check_atol(atol, settle_tol=tol, collision_distance=delta)
     max_steps = integer("max_steps", max_steps, minimum=1)
     from .batch import _check_workers
@@ -176,7 +183,7 @@ def _options(params: HerdingParams, *, t_final, rtol, atol, settle_tol, collisio
 
     _check_workers(workers)
     check_progress(progress)
-    return t_final, rtol, atol, tol, delta, max_steps
+    return model, t_final, rtol, atol, tol, delta, max_steps
 
 
 def _guess(t: Any) -> tuple[float, float, bool]:
@@ -208,7 +215,7 @@ def _result(raw: dict, targets: list, rule: str, seconds: float, info: dict) -> 
     )
 
 
-def _certified(params: HerdingParams, targets: Sequence[Any], make: Callable[[float, float], Target]) -> list[Target]:
+def _certified(targets: Sequence[Any], make: Callable[[float, float], Target]) -> list[Target]:
     out = []
     for t in targets:
         u, v, claimed = _guess(t)
@@ -235,7 +242,7 @@ def _remap(raw: dict, targets: list[Target]) -> None:
 
 
 def label_circle(
-    params: HerdingParams,
+    params: Model | HerdingParams,
     points: ArrayLike,
     *,
     targets: Sequence[Any],
@@ -248,16 +255,17 @@ def label_circle(
     workers: int | None = None,
     progress: Progress = None,
 ) -> LabelResult:
-    """Label evaders under the circle law (each one independent, pursuer at (R, 0) in uv)."""
-    t_final, rtol, atol, tol, delta, max_steps = _options(
+    """Label evaders under the circle law (each one on its own, pursuer at (R, 0) in uv; under a speed limit
+    the frame turns at min(ω, v/R))."""
+    model, t_final, rtol, atol, tol, delta, max_steps = _options(
         params, t_final=t_final, rtol=rtol, atol=atol, settle_tol=settle_tol, collision_distance=collision_distance,
         max_steps=max_steps, workers=workers, progress=progress)
-    if not params.is_circle_law:
+    if not model.is_circle_law:
         raise ValueError("label_circle needs the circle law (k1 = 0).")
     pts = as_points(points)
-    tg = _certified(params, targets, lambda u, v: certify_target(params, u, v, rp=params.R, tol=tol))
+    tg = _certified(targets, lambda u, v: certify_target(model, u, v, rp=model.R, tol=tol))
     t0 = time.perf_counter()
-    raw = run_label(pts[:, 0], pts[:, 1], 0.0, model=circle_model(params), t_final=t_final, rtol=rtol, atol=atol,
+    raw = run_label(pts[:, 0], pts[:, 1], 0.0, model=circle_model(model), t_final=t_final, rtol=rtol, atol=atol,
                     targets=tg, settle_tol=tol, escape_radius=np.inf, escape_rule=K.ESCAPE_OUTSIDE_FIXED,
                     collision_distance=delta, max_steps=max_steps, workers=workers, progress=progress)
     _remap(raw, tg)
@@ -265,7 +273,7 @@ def label_circle(
 
 
 def label_followers(
-    params: HerdingParams,
+    params: Model | HerdingParams,
     table: LeaderTable,
     points: ArrayLike,
     *,
@@ -286,26 +294,33 @@ def label_followers(
     settled pursuer radius); each is certified for the frozen field and for the
     leader's remaining deviation, which fixes the time from which it counts.
     ``escape_radius`` (documented bound) defaults to 10·max(R, κ, max r_i(0)).
+    A model that couples the evaders (:attr:`~herdkit.model.Model.couples_evaders`) is
+    refused: its followers cannot share one leader's table.
     """
-    t_final, rtol, atol, tol, delta, max_steps = _options(
+    model, t_final, rtol, atol, tol, delta, max_steps = _options(
         params, t_final=t_final, rtol=rtol, atol=atol, settle_tol=settle_tol, collision_distance=collision_distance,
         max_steps=max_steps, workers=workers, progress=progress)
+    check_independent(model, "followers")
+    if not isinstance(table, LeaderTable):
+        raise TypeError(f"`table` must be a LeaderTable (herdkit.engine.leader_table), got {type(table).__name__}.")
+    if table.model != model:
+        raise ValueError("the leader table was computed for another model; compute it with leader_table for this one.")
     pts = as_points(points)
     if t_final > table.t[-1] * (1 + 1e-12):
         raise ValueError(f"`t_final` = {t_final:g} exceeds the leader table's end {table.t[-1]:g}.")
     r_pts = float(np.max(np.hypot(pts[:, 0], pts[:, 1])))
-    check_spiral_length(params, "points", r_pts)
+    check_spiral_length(model, "points", r_pts)
     if escape_radius is None:
-        escape_radius = default_escape_radius(params, max(table.kappa, r_pts))
+        escape_radius = model.default_escape_radius(max(table.kappa, r_pts))
     else:
         escape_radius = positive("escape_radius", escape_radius)
     if table.settled:
-        tg = _certified(params, targets, lambda u, v: follower_target(params, table, u, v, tol=tol))
+        tg = _certified(targets, lambda u, v: follower_target(model, table, u, v, tol=tol))
     else:
         tg = []
     rule = K.ESCAPE_OUTSIDE_TABLE if table.settled else K.ESCAPE_BOUND_ONLY
     t0 = time.perf_counter()
-    raw = run_label(pts[:, 0], pts[:, 1], table.kappa, model=table_model(params, table), t_final=t_final,
+    raw = run_label(pts[:, 0], pts[:, 1], table.kappa, model=table_model(model, table), t_final=t_final,
                     t_valid=table.t_valid, rtol=rtol, atol=atol, targets=tg, settle_tol=tol,
                     escape_radius=float(escape_radius), escape_rule=rule, rpmax=table.rpmax,
                     collision_distance=delta, max_steps=max_steps, workers=workers, progress=progress)
@@ -317,7 +332,7 @@ def label_followers(
 
 
 def label_leaders(
-    params: HerdingParams,
+    params: Model | HerdingParams,
     points: ArrayLike,
     *,
     kappa: ArrayLike | None = None,
@@ -337,9 +352,10 @@ def label_leaders(
     "settled at a certified stable equilibrium of its κ" (the set R_E of the paper);
     the equilibrium reached is the final state to within settle_tol.
     ``escape_radius`` (documented bound, no proof exists for the spiral law) defaults
-    to 10·max(R, κ) per point, the rule of :func:`herdkit.escape_bound`.
+    to 10·max(R, κ) per point, the rule of :func:`herdkit.escape_bound`. A lone evader is
+    its own feedback, so "initial-farthest" and "farthest" are the same model here.
     """
-    t_final, rtol, atol, tol, delta, max_steps = _options(
+    model, t_final, rtol, atol, tol, delta, max_steps = _options(
         params, t_final=t_final, rtol=rtol, atol=atol, settle_tol=settle_tol, collision_distance=collision_distance,
         max_steps=max_steps, workers=workers, progress=progress)
     pts = as_points(points)
@@ -347,20 +363,20 @@ def label_leaders(
     kap = np.hypot(pts[:, 0], pts[:, 1]) if kappa is None else np.broadcast_to(np.asarray(kappa, float), (n,))
     if not (np.all(np.isfinite(kap)) and np.all(kap >= 0)):
         raise ValueError("`kappa` must be finite and non-negative for every point.")
-    check_spiral_length(params, "points", float(np.max(np.hypot(pts[:, 0], pts[:, 1]))))
-    check_spiral_length(params, "kappa", float(np.max(kap)))
+    check_spiral_length(model, "points", float(np.max(np.hypot(pts[:, 0], pts[:, 1]))))
+    check_spiral_length(model, "kappa", float(np.max(kap)))
     if escape_radius is None:
-        esc = 10.0 * np.maximum(params.R, kap)  # default_escape_radius per point, vectorised
+        esc = 10.0 * np.maximum(model.R, kap)  # default_escape_radius per point, vectorised
     else:
         esc = np.broadcast_to(np.asarray(escape_radius, float), (n,))
         if not (np.all(np.isfinite(esc)) and np.all(esc > 0)):
             raise ValueError("`escape_radius` must be positive and finite for every point.")
-    rule = K.ESCAPE_OUTSIDE_FIXED if params.is_circle_law else K.ESCAPE_BOUND_ONLY
-    model = circle_model(params) if params.is_circle_law else own_model(params)
+    rule = K.ESCAPE_OUTSIDE_FIXED if model.is_circle_law else K.ESCAPE_BOUND_ONLY
+    em = circle_model(model) if model.is_circle_law else own_model(model)
     t0 = time.perf_counter()
-    raw = run_label(pts[:, 0], pts[:, 1], kap, model=model, t_final=t_final, rtol=rtol, atol=atol, targets=(),
+    raw = run_label(pts[:, 0], pts[:, 1], kap, model=em, t_final=t_final, rtol=rtol, atol=atol, targets=(),
                     own_certify=True, settle_tol=tol, escape_radius=esc, escape_rule=rule,
                     collision_distance=delta, max_steps=max_steps, workers=workers, progress=progress)
     target = Target(math.nan, math.nan, True, math.nan, tol=tol)
-    name = "outside-circle" if params.is_circle_law else "escape-radius"
+    name = "outside-circle" if model.is_circle_law else "escape-radius"
     return _result(raw, [target], name, time.perf_counter() - t0, {"settle_tol": tol, "collision_distance": delta})
