@@ -112,6 +112,13 @@ def uv_velocity(u, v, rp, f, rate):
 
 
 def repulsion_over_distance(k_e, q, cutoff, d2):
-    """k_e / d^q / d for d < cutoff, else 0: the factor of (x_i − x_j) in evader i's velocity from evader j."""
+    """k_e (d^-q − c^-q) / d for d < c = cutoff, else 0: the factor of (x_i − x_j) in evader i's velocity from j.
+
+    The speed k_e/d^q, shifted by its value at the cut-off so that it falls continuously to
+    0 there (the shifted-force cut-off of N-body codes). Unshifted, the speed would jump
+    from k_e/c^q to 0 at the cut-off, and evaders that the herding presses together would
+    chatter on it, which no adaptive integrator resolves.
+    """
     inside = d2 < cutoff * cutoff  # a bool: 0 or 1 in the product (arrays and compiled scalars alike)
-    return inside * (k_e * np.maximum(d2, 1e-300) ** (-0.5 * (q + 1.0)))
+    d2s = np.maximum(d2, 1e-300)
+    return inside * (k_e * (d2s ** (-0.5 * q) - cutoff ** (-q)) / np.sqrt(d2s))

@@ -86,7 +86,10 @@ class Pursuer:
 
 @dataclass(frozen=True)
 class Repulsion:
-    """Evaders repel each other: evader i moves away from j with speed k_e / d_ij^q while d_ij < cutoff.
+    """Evaders repel each other: evader i moves away from j with speed k_e (1/d_ij^q − 1/c^q) while d_ij < c.
+
+    The speed is k_e/d^q shifted by its value at the cut-off c, so that it falls
+    continuously to 0 there (see :func:`herdkit.model._formulas.repulsion_over_distance`).
 
     Parameters
     ----------
@@ -333,7 +336,7 @@ class Model:
         return vel, rp, rp_dot, rate
 
     def _repulsion(self, w: Array) -> Array:
-        """Σ_j k_e (x_i − x_j) / d_ij^{q+1} over j ≠ i within the cut-off (exact, O(n²); any frame)."""
+        """Σ_j k_e (1/d_ij^q − 1/c^q) (x_i − x_j)/d_ij over j ≠ i within the cut-off c (exact, O(n²); any frame)."""
         rep = self.repulsion
         diff = w[..., :, None, :] - w[..., None, :, :]  # (..., n, n, 2): x_i − x_j
         d2 = np.sum(diff * diff, axis=-1)
