@@ -1,4 +1,4 @@
-"""Linear stability of the equilibria: analytic Jacobians of the paper, numeric ones of the model.
+"""Linear stability of the equilibria: analytic Jacobians of the paper, numeric ones of any model.
 
 State of a flock in the rotating polar frame: (r0, ψ0, r1, ψ1, ...), the leader
 (farthest evader, the paper's evader 0) first. At a common equilibrium (r*, ψ*) with
@@ -24,12 +24,32 @@ see ``herdkit/paper/errata.md``. Every analytic matrix here is tested against
 :func:`numeric_flock_jacobian`, central differences of :func:`herdkit.dynamics.rhs_rpsi`
 and :func:`herdkit.dynamics.rhs_uv` (the model's one right-hand side; complex-step
 differentiation cannot pass through its ``np.hypot`` and float casts).
+
+**Any model.** The analytic matrices are the fast path of the paper's model
+(``model.is_paper``). For every other model J1, J2 and B are Richardson-extrapolated
+central differences (:data:`RICHARDSON_LEVELS` levels, error O(h^10)) of the model's
+own field (:meth:`herdkit.model.Model.field`) in (r, ψ), with steps a tenth of the
+local length scales (r, the distance d to the pursuer, and d/(k1 ρ*) for the leader,
+whose radius moves the pursuer):
+
+* J1: a lone evader at the equilibrium (the leader; whichever feedback mode);
+* J2, B: the leader at its equilibrium and a follower at ``eq``, blocks of the 4×4
+  Jacobian of the two-evader field with the leader driving the pursuer. Under the
+  ``"farthest"`` feedback that is the flock's field while the follower is inside the
+  leader's radius; at r = r0* (the common equilibrium) the field is only piecewise
+  smooth (whichever evader is farther drives) and these are the blocks of the piece
+  where the leader drives.
+
+Followers' blocks are not defined with repulsion (every evader feels the others: an
+n-body problem): :func:`stability` then gives the leader's alone, with a note.
+The equilibrium's pursuer radius ρ* fixes the field: R e^{k1 (r − κ)} = ρ* e^{k1 (r − r0*)},
+so the Jacobians need no κ.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -45,7 +65,10 @@ from .equilibria import (
     conditions,
     equilibrium_report,
 )
+from .model import Model, as_model
 from .params import HerdingParams
+
+Params = HerdingParams | Model
 
 __all__ = [
     "KINDS",
@@ -55,6 +78,7 @@ __all__ = [
     "flock_jacobian",
     "numeric_jacobian",
     "numeric_flock_jacobian",
+    "model_flock_jacobian",
     "circle_law_eigenvalues",
     "jacobian_invariants",
     "classify",
@@ -67,7 +91,13 @@ __all__ = [
 Array = NDArray[np.float64]
 
 KINDS = ("stable", "saddle", "unstable", "center", "degenerate")
-"""Values of :attr:`Stability.kind`; ``degenerate`` means a zero eigenvalue (a double root)."""
+"""Values of :attr:`Stability.kind`; ``degenerate`` means a zero eigenvalue (a double root). A follower's kind is
+``""`` where it is not defined (repulsion)."""
+
+RICHARDSON_LEVELS = 5
+"""Central differences at h, h/2, ..., h/16, extrapolated (error O(h^10)) for the Jacobians of non-paper models."""
+STEP_FRACTION = 0.1
+"""The largest step as a fraction of the local length scale."""
 
 
 def _pieces(params: HerdingParams, eq: Equilibrium) -> tuple[float, float, float, float]:
@@ -75,15 +105,137 @@ def _pieces(params: HerdingParams, eq: Equilibrium) -> tuple[float, float, float
     return eq.r, eq.pursuer_radius, s, c
 
 
+def _check_eq(eq: Any, name: str = "eq") -> Equilibrium:
+    if not isinstance(eq, Equilibrium):
+        raise TypeError(f"`{name}` must be an Equilibrium (from herdkit.equilibria), got {type(eq).__name__}.")
+    return eq
+
+
+# --------------------------------------------------------------------------- numeric Jacobians of any model
+
+
+def _richardson(fun: Callable[[Array], ArrayLike], x: Array, h: Array, levels: int) -> Array:
+    """Jacobian by central differences at h, h/2, ..., h/2^(levels−1), Richardson-extrapolated (error O(h^(2 levels)))."""
+    f0 = np.asarray(fun(x), dtype=float)
+    J = np.empty((f0.size, x.size))
+    for j in range(x.size):
+        table: list[list[Array]] = []
+        for level in range(levels):
+            e = np.zeros_like(x)
+            e[j] = h[j] / 2.0**level
+            row = [(np.asarray(fun(x + e), float) - np.asarray(fun(x - e), float)) / (2.0 * e[j])]
+            for m in range(1, level + 1):
+                row.append((4.0**m * row[m - 1] - table[level - 1][m - 1]) / (4.0**m - 1.0))
+            table.append(row)
+        J[:, j] = table[-1][-1]
+    return J
+
+
+def _rpsi_field(model: Model, kappa: float, n: int) -> Callable[[Array], Array]:
+    """(r0, ψ0, r1, ψ1, ...) ↦ (ṙ0, ψ̇0, ...) from the model's field (leader = evader 0)."""
+
+    def fun(x: Array) -> Array:
+        st = x.reshape(n, 2)
+        r, psi = st[:, 0], st[:, 1]
+        u, v = r * np.cos(psi), r * np.sin(psi)
+        vel = model.field(np.stack([u, v], axis=-1), kappa, 0)[0]
+        du, dv = vel[:, 0], vel[:, 1]
+        return np.stack([(u * du + v * dv) / r, (u * dv - v * du) / (r * r)], axis=-1).ravel()
+
+    return fun
+
+
+def _distance(eq: Equilibrium, rho: float) -> float:
+    """Distance from ``eq`` to the pursuer at (ρ, 0)."""
+    return math.hypot(eq.u - rho, eq.v)
+
+
+def _driven_by_leader(model: Model, leader: Equilibrium) -> tuple[Model, float]:
+    """The same field with the pursuer fed back from evader 0 and R e^{k1 (r − κ)} written ρ* e^{k1 (r − r0*)}: (model, κ)."""
+    pursuer = replace(model.pursuer, R=leader.pursuer_radius, feedback="initial-farthest")
+    return Model(model.evader, pursuer, model.repulsion), leader.r
+
+
+def model_flock_jacobian(params: Params, leader: Equilibrium, followers: Sequence[Equilibrium] = ()) -> Array:
+    """The (2n)×(2n) Jacobian in (r0, ψ0, r1, ψ1, ...) of any model's field at a flock equilibrium, numerically.
+
+    The leader sits at ``leader`` and drives the pursuer (see the module docstring for
+    the ``"farthest"`` feedback); follower i at ``followers[i]``. Richardson-extrapolated
+    central differences (:data:`RICHARDSON_LEVELS` levels) of :meth:`herdkit.model.Model.field`.
+    """
+    model = as_model(params)
+    _check_eq(leader, "leader")
+    followers = [_check_eq(f, "followers") for f in followers]
+    if followers and model.repulsion is not None:
+        raise ValueError("with evader-evader repulsion the flock's Jacobian is an n-body problem (and singular where "
+                         "followers sit on the leader); herdkit gives the leader's alone.")
+    m, kappa = _driven_by_leader(model, leader)
+    rho = leader.pursuer_radius
+    flock = [leader, *followers]
+    dists = [_distance(e, rho) for e in flock]
+    c = STEP_FRACTION
+    h = []
+    for i, (e, d) in enumerate(zip(flock, dists)):
+        scale_r = min(e.r, d)
+        if i == 0 and model.k1 > 0.0:  # the leader's radius moves the pursuer by k1 ρ* δr
+            scale_r = min(scale_r, min(dists) / (model.k1 * rho))
+        h += [c * scale_r, c * min(1.0, d / e.r)]
+    x = np.concatenate([e.rpsi for e in flock])
+    return _richardson(_rpsi_field(m, kappa, len(flock)), x, np.array(h), RICHARDSON_LEVELS)
+
+
+def _numeric_leader(model: Model, eq: Equilibrium) -> Array:
+    lone = Model(model.evader, model.pursuer, None)  # repulsion does not act on a lone evader
+    return model_flock_jacobian(lone, eq)
+
+
+def _fixed_pursuer(model: Model, rho: float) -> Model:
+    """The pursuer held on the circle of radius ρ, circling at Ω(ρ) = min(ω, v/ρ) (k1 = 0, no limit)."""
+    rate = min(model.omega, model.pursuer.limit / rho)
+    return Model(model.evader, replace(model.pursuer, R=rho, k1=0.0, omega=rate, speed_limit=None), None)
+
+
+def _numeric_follower(model: Model, eq: Equilibrium) -> Array:
+    """J2: the follower's own block, the pursuer held at ρ* (a follower does not move it)."""
+    rho = eq.pursuer_radius
+    fixed = _fixed_pursuer(model, rho)
+    d = _distance(eq, rho)
+    h = STEP_FRACTION * np.array([min(eq.r, d), min(1.0, d / eq.r)])
+    return _richardson(_rpsi_field(fixed, 0.0, 1), eq.rpsi, h, RICHARDSON_LEVELS)
+
+
+def _numeric_coupling(model: Model, eq: Equilibrium) -> Array:
+    """B = ∂(ṙ, ψ̇)/∂(r0, ψ0): the leader acts through ρ = ρ* e^{k1 (r0 − r0*)} alone (and Ω(ρ) at rest;
+    ṙ_p enters the circling rate squared, so not at first order): B = [k1 ρ* ∂F/∂ρ, 0]."""
+    B = np.zeros((2, 2))
+    if model.k1 == 0.0:
+        return B
+    rho = eq.pursuer_radius
+    d = _distance(eq, rho)
+
+    def f(x: Array) -> Array:
+        return _rpsi_field(_fixed_pursuer(model, float(x[0])), 0.0, 1)(eq.rpsi)
+
+    dF = _richardson(f, np.array([rho]), np.array([STEP_FRACTION * d]), RICHARDSON_LEVELS)
+    B[:, 0] = model.k1 * rho * dF[:, 0]
+    return B
+
+
 @refuse_overflow
-def follower_jacobian(params: HerdingParams, eq: Equilibrium) -> Array:
+def follower_jacobian(params: Params, eq: Equilibrium, *, numeric: bool = False) -> Array:
     """J2, a follower's 2×2 Jacobian in (r, ψ) at ``eq`` (eq. ``jacobian for other``, Appendix B).
 
     [[k/(R* s)³, k/(R* s)²], [−k/(r* R* s)², −2k c/(r* R*² s³)]] with s = sin ψ*,
     c = cos ψ*. For the circle law (R* = R) it is the Jacobian J of Theorem 23 with
-    the (2, 1) entry corrected (errata).
+    the (2, 1) entry corrected (errata). Any other model: numerically, the follower's
+    field with the pursuer held at ρ* = ``eq.pursuer_radius`` circling at min(ω, v/ρ*)
+    (a follower does not move the pursuer).
     """
-    params = _check_params(params)
+    model = as_model(params)
+    eq = _check_eq(eq)
+    if numeric or not model.is_paper:
+        return _numeric_follower(model, eq)
+    params = model.params
     r, Rs, s, c = _pieces(params, eq)
     k = params.k
     return np.array(
@@ -95,29 +247,40 @@ def follower_jacobian(params: HerdingParams, eq: Equilibrium) -> Array:
 
 
 @refuse_overflow
-def coupling_block(params: HerdingParams, eq: Equilibrium) -> Array:
+def coupling_block(params: Params, eq: Equilibrium, *, numeric: bool = False) -> Array:
     """B = ∂(ṙ_i, ψ̇_i)/∂(r0, ψ0) of a follower at ``eq``: [[−k k1 c/(R*² s³), 0], [−2k k1/(r* R*² s²), 0]].
 
     The leader acts only through the pursuer radius R e^{k1 (r0 − κ)}, whose
     derivative in r0 is k1 R*; the paper calls B "not relevant" and does not print it.
-    Zero for the circle law.
+    Zero for the circle law. Any other model: k1 ρ* times the numeric derivative of the
+    follower's field in the radius ρ of a held pursuer circling at min(ω, v/ρ).
     """
-    params = _check_params(params)
+    model = as_model(params)
+    eq = _check_eq(eq)
+    if numeric or not model.is_paper:
+        return _numeric_coupling(model, eq)
+    params = model.params
     r, Rs, s, c = _pieces(params, eq)
     k, k1 = params.k, params.k1
     return np.array([[-k * k1 * c / (Rs**2 * s**3), 0.0], [-2.0 * k * k1 / (r * Rs**2 * s**2), 0.0]])
 
 
 @refuse_overflow
-def leader_jacobian(params: HerdingParams, eq: Equilibrium) -> Array:
+def leader_jacobian(params: Params, eq: Equilibrium, *, numeric: bool = False) -> Array:
     """J1, the farthest evader's 2×2 Jacobian in (r, ψ) at ``eq`` (eq. ``jacobian for farthest``, Appendix A).
 
     Written as the paper prints it:
     [[k(1 − R k1 c e^{k1(r*−κ)})/(R* s)³, k/(R* s)²],
     [−k(2 k1 r* + 1)/(r* R* s)², −2k c/(r* R*² s³)]], with R e^{k1(r*−κ)} = R*;
-    it equals J2 + B (tested).
+    it equals J2 + B (tested). Any other model (or ``numeric=True``, to check the
+    closed forms): numerically, a lone evader's field (:func:`model_flock_jacobian`
+    of the leader alone).
     """
-    params = _check_params(params)
+    model = as_model(params)
+    eq = _check_eq(eq)
+    if numeric or not model.is_paper:
+        return _numeric_leader(model, eq)
+    params = model.params
     r, Rs, s, c = _pieces(params, eq)
     k, k1 = params.k, params.k1
     return np.array(
@@ -130,7 +293,7 @@ def leader_jacobian(params: HerdingParams, eq: Equilibrium) -> Array:
 
 @refuse_overflow
 def flock_jacobian(
-    params: HerdingParams,
+    params: Params,
     eq: Equilibrium,
     n_evaders: int = 2,
     *,
@@ -139,11 +302,13 @@ def flock_jacobian(
     """The block lower-triangular (2n)×(2n) Jacobian at an equilibrium of the flock (Appendix B).
 
     State order (r0, ψ0, r1, ψ1, ...), the leader first; the blocks are J1 on the
-    leader's diagonal, J2 on every follower's, B in the first block column.
+    leader's diagonal, J2 on every follower's, B in the first block column. For a
+    model that is not the paper's it is :func:`model_flock_jacobian`, the numeric
+    Jacobian of the model's field (refused with repulsion: an n-body problem).
 
     Parameters
     ----------
-    params : HerdingParams
+    params : HerdingParams or Model
     eq : Equilibrium
         The leader's equilibrium.
     n_evaders : int, default 2
@@ -153,7 +318,8 @@ def flock_jacobian(
         Each follower's own equilibrium (from :func:`herdkit.follower_equilibria`,
         e.g. the saddle the paper's Theorem 13 misses); overrides ``n_evaders``.
     """
-    params = _check_params(params)
+    model = as_model(params)
+    eq = _check_eq(eq)
     if followers is None:
         if isinstance(n_evaders, bool) or not isinstance(n_evaders, (int, np.integer)) or n_evaders < 1:
             raise ValueError(f"`n_evaders` must be a positive integer, got {n_evaders!r}.")
@@ -167,6 +333,9 @@ def flock_jacobian(
                 "every follower equilibrium must share the leader's pursuer radius "
                 f"{eq.pursuer_radius:.12g}; got {f.pursuer_radius:.12g} (use follower_equilibria(params, leader=eq))."
             )
+    if not model.is_paper:
+        return model_flock_jacobian(model, eq, followers)
+    params = model.params
     n = 1 + len(followers)
     J = np.zeros((2 * n, 2 * n))
     J[:2, :2] = leader_jacobian(params, eq)
@@ -176,8 +345,10 @@ def flock_jacobian(
     return J
 
 
-def numeric_jacobian(fun: Callable[[Array], ArrayLike], x: ArrayLike, *, step: ArrayLike | None = None) -> Array:
-    """Jacobian of ``fun`` at ``x`` by Richardson-extrapolated central differences (error O(h⁴)).
+def numeric_jacobian(
+    fun: Callable[[Array], ArrayLike], x: ArrayLike, *, step: ArrayLike | None = None, levels: int = 2
+) -> Array:
+    """Jacobian of ``fun`` at ``x`` by Richardson-extrapolated central differences (error O(h^(2 levels))).
 
     Parameters
     ----------
@@ -185,8 +356,10 @@ def numeric_jacobian(fun: Callable[[Array], ArrayLike], x: ArrayLike, *, step: A
         Maps a 1-D array of shape (m,) to an array of shape (p,).
     x : array_like, shape (m,)
     step : float or array_like, optional
-        Steps h per coordinate; default 1e-3 · max(|x_j|, 1e-3). Differences use
-        h and h/2: D = (4 D(h/2) − D(h)) / 3.
+        Steps h per coordinate; default 1e-3 · max(|x_j|, 1e-3).
+    levels : int, default 2
+        Differences at h, h/2, ..., h/2^(levels−1), extrapolated; with 2 levels
+        D = (4 D(h/2) − D(h)) / 3.
 
     Returns
     -------
@@ -195,22 +368,14 @@ def numeric_jacobian(fun: Callable[[Array], ArrayLike], x: ArrayLike, *, step: A
     x = np.asarray(x, dtype=float)
     if x.ndim != 1:
         raise ValueError(f"`x` must be a 1-D array, got shape {x.shape}.")
+    if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or not 1 <= levels <= 8:
+        raise ValueError(f"`levels` must be an integer from 1 to 8, got {levels!r}.")
     h = 1e-3 * np.maximum(np.abs(x), 1e-3) if step is None else np.broadcast_to(np.asarray(step, float), x.shape)
-    f0 = np.asarray(fun(x), dtype=float)
-    J = np.empty((f0.size, x.size))
-    for j in range(x.size):
-        e = np.zeros_like(x)
-
-        def central(hj: float) -> Array:
-            e[j] = hj
-            return (np.asarray(fun(x + e), float) - np.asarray(fun(x - e), float)) / (2.0 * hj)
-
-        J[:, j] = (4.0 * central(h[j] / 2.0) - central(h[j])) / 3.0
-    return J
+    return _richardson(fun, x, np.array(h, dtype=float), int(levels))
 
 
 def numeric_flock_jacobian(
-    params: HerdingParams,
+    params: Params,
     kappa: float | None,
     state: ArrayLike,
     *,
@@ -221,19 +386,36 @@ def numeric_flock_jacobian(
 
     Parameters
     ----------
-    params : HerdingParams
+    params : HerdingParams or Model
     kappa : float or None
         κ; needed for the spiral law.
     state : array_like, shape (n, 2)
         Flock state in ``frame``: (r_i, ψ_i) rows for ``"rpsi"`` or (u_i, v_i) for
         ``"uv"``; row 0 is the leader.
     frame : {"rpsi", "uv"}
-        Differentiates :func:`herdkit.dynamics.rhs_rpsi` or :func:`~herdkit.dynamics.rhs_uv`.
+        Differentiates :func:`herdkit.dynamics.rhs_rpsi` or :func:`~herdkit.dynamics.rhs_uv`
+        (a Model: its own :meth:`~herdkit.model.Model.field`, as it is, whatever its feedback).
 
     Returns
     -------
     ndarray, shape (2n, 2n)
     """
+    if isinstance(params, Model):
+        model = params
+        kappa_f = _check_kappa(model, kappa, required=True)
+        if frame not in ("rpsi", "uv"):
+            raise ValueError(f"`frame` must be 'rpsi' or 'uv', got {frame!r}.")
+        st = np.asarray(state, dtype=float)
+        if st.ndim != 2 or st.shape[1] != 2:
+            raise ValueError(f"`state` must have shape (n, 2), got shape {st.shape}.")
+        n = st.shape[0]
+        kap = 0.0 if kappa_f is None else kappa_f
+        if frame == "rpsi":
+            fun_m = _rpsi_field(model, kap, n)
+        else:
+            def fun_m(x: Array) -> Array:
+                return model.field(x.reshape(n, 2), kap, 0)[0].ravel()
+        return numeric_jacobian(fun_m, st.ravel(), step=step)
     params = _check_params(params)
     kappa_f = _check_kappa(params, kappa, required=True)
     kappa_v = 0.0 if kappa_f is None else kappa_f
@@ -251,27 +433,29 @@ def numeric_flock_jacobian(
     return numeric_jacobian(fun, s.ravel(), step=step)
 
 
-def circle_law_eigenvalues(params: HerdingParams, r: float) -> Array:
+def circle_law_eigenvalues(params: Params, r: float) -> Array:
     """Eigenvalues of the circle law's Jacobian at radius r by the paper's formula (eq. ``special_eigen_value``).
 
     λ± = (−k ± √(9k² − 4ω²(R² − r²)³)) / (2 (R² − r²)^{3/2}), complex when the
     radicand is negative. Valid at an equilibrium r (a root of r³ − R² r + k/ω = 0).
+    The paper's model only.
     """
-    params = _check_params(params)
+    params = _check_params(params, "the circle law's eigenvalue formula (circle_law_eigenvalues)")
     k, w, R = params.k, params.omega, params.R
     gap = R * R - r * r
     root = np.sqrt(complex(9.0 * k * k - 4.0 * w * w * gap**3))
     return np.array([(-k + root), (-k - root)]) / (2.0 * gap**1.5)
 
 
-def jacobian_invariants(params: HerdingParams, eq: Equilibrium) -> dict[str, float]:
+def jacobian_invariants(params: Params, eq: Equilibrium) -> dict[str, float]:
     """Trace and determinant of J1 and J2 in closed form, with c = cos ψ*, s = sin ψ*.
 
     tr J1 = −k (1 + k1 r*)/(R* s)³, det J1 = k² (1 − 3c² + 2 k1 r*)/(R*⁶ s⁶ c²);
     tr J2 = −k/(R* s)³,            det J2 = k² (1 − 3c²)/(R*⁶ s⁶ c²).
     So J2 is stable iff cos² ψ* < 1/3, i.e. r* < R*/√3; J1's trace is always negative.
+    The paper's model only.
     """
-    params = _check_params(params)
+    params = _check_params(params, "the closed-form trace and determinant (jacobian_invariants)")
     r, Rs, s, c = _pieces(params, eq)
     k, k1 = params.k, params.k1
     den = Rs**6 * s**6 * c * c
@@ -321,7 +505,8 @@ class Stability:
     Attributes
     ----------
     jacobian, follower_jacobian, coupling : ndarray, shape (2, 2)
-        J1, J2 and B in (r, ψ) (analytic; see the module docstring).
+        J1, J2 and B in (r, ψ) (analytic for the paper's model, numeric for any other;
+        see the module docstring). J2 and B are NaN where undefined (repulsion).
     eigenvalues : ndarray of complex
         Of J1: the farthest evader's system (for k1 = 0, every evader's).
     follower_eigenvalues : ndarray of complex
@@ -331,10 +516,14 @@ class Stability:
     rate : float
         −max Re λ of J1: the exponential convergence rate when stable (negative when not).
     follower_kind, follower_rate : str, float
-        The same for J2.
+        The same for J2 (``""`` and NaN where undefined).
     flock_kind, flock_rate : str, float
         For the whole flock (eigenvalues of J1 and J2 together, the block-triangular J):
         whether a flock with followers converges to this common equilibrium.
+    jacobians : str
+        ``"analytic"`` (the paper's closed forms) or ``"numeric"`` (Richardson differences of the model's field).
+    note : str
+        Empty, or one sentence on what is not covered.
     """
 
     jacobian: Array
@@ -349,32 +538,44 @@ class Stability:
     follower_rate: float
     flock_kind: str
     flock_rate: float
+    jacobians: str = "analytic"
+    note: str = ""
 
     def to_dict(self) -> dict[str, Any]:
-        pairs = lambda lam: [[float(z.real), float(z.imag)] for z in lam]  # noqa: E731
+        """JSON-ready (NaN where undefined becomes None)."""
+        num = lambda x: float(x) if math.isfinite(x) else None  # noqa: E731
+        pairs = lambda lam: [[num(z.real), num(z.imag)] for z in lam]  # noqa: E731
+        mat = lambda a: [[num(x) for x in row] for row in np.asarray(a, float)]  # noqa: E731
         return {
             "eigenvalues": pairs(self.eigenvalues),
             "follower_eigenvalues": pairs(self.follower_eigenvalues),
             "kind": self.kind,
             "detail": self.detail,
-            "rate": self.rate,
+            "rate": num(self.rate),
             "follower_kind": self.follower_kind,
-            "follower_rate": self.follower_rate,
+            "follower_rate": num(self.follower_rate),
             "flock_kind": self.flock_kind,
-            "flock_rate": self.flock_rate,
-            "jacobian": self.jacobian.tolist(),
-            "follower_jacobian": self.follower_jacobian.tolist(),
-            "coupling": self.coupling.tolist(),
+            "flock_rate": num(self.flock_rate),
+            "jacobian": mat(self.jacobian),
+            "follower_jacobian": mat(self.follower_jacobian),
+            "coupling": mat(self.coupling),
+            "jacobians": self.jacobians,
+            "note": self.note,
         }
 
 
 @refuse_overflow
-def stability(params: HerdingParams, eq: Equilibrium) -> Stability:
+def stability(params: Params, eq: Equilibrium, *, numeric: bool = False) -> Stability:
     """Eigenvalues, kind and convergence rate of ``eq`` for the leader, a follower and the flock.
+
+    The paper's model: its analytic J1, J2, B. Any other model: numeric Jacobians of
+    the model's field (module docstring), classified by :func:`classify`. With
+    repulsion only the leader's (a lone evader's) stability is given, with a note.
+    ``numeric=True`` uses the numeric Jacobians for the paper's model too.
 
     Parameters
     ----------
-    params : HerdingParams
+    params : HerdingParams or Model
     eq : Equilibrium
         An equilibrium of the leader's system (from :func:`herdkit.equilibria`).
 
@@ -382,22 +583,40 @@ def stability(params: HerdingParams, eq: Equilibrium) -> Stability:
     -------
     Stability
     """
-    params = _check_params(params)
-    if not isinstance(eq, Equilibrium):
-        raise TypeError(f"`eq` must be an Equilibrium (from herdkit.equilibria), got {type(eq).__name__}.")
-    J1, J2, B = leader_jacobian(params, eq), follower_jacobian(params, eq), coupling_block(params, eq)
+    model = as_model(params)
+    eq = _check_eq(eq)
+    note = ""
+    if model.is_paper and not numeric:
+        p = model.params
+        J1, J2, B = leader_jacobian(p, eq), follower_jacobian(p, eq), coupling_block(p, eq)
+        how = "analytic"
+    else:
+        J1 = _numeric_leader(model, eq)
+        how = "numeric"
+        if model.repulsion is None:
+            J2, B = _numeric_follower(model, eq), _numeric_coupling(model, eq)
+        else:
+            J2 = B = np.full((2, 2), math.nan)
+            note = ("with evader-evader repulsion the followers' stability is an n-body problem herdkit does not solve; "
+                    "the leader's is a lone evader's.")
     lam1 = _sorted_eigs(np.linalg.eigvals(J1))
-    lam2 = lam1.copy() if params.is_circle_law else _sorted_eigs(np.linalg.eigvals(J2))
     kind, detail = classify(lam1)
-    fkind, _ = classify(lam2)
-    both = np.concatenate([lam1, lam2])
-    flock_kind, _ = classify(both)
+    if np.all(np.isfinite(J2)):
+        lam2 = lam1.copy() if model.is_circle_law else _sorted_eigs(np.linalg.eigvals(J2))
+        fkind, _ = classify(lam2)
+        both = np.concatenate([lam1, lam2])
+        flock_kind, _ = classify(both)
+        frate, flock_rate = float(-np.max(lam2.real)), float(-np.max(both.real))
+    else:
+        lam2 = np.full(2, complex(math.nan, math.nan))
+        fkind = flock_kind = ""
+        frate = flock_rate = math.nan
     if eq.multiplicity > 1:
         # A double root is a saddle-node: det J1 = 0 exactly, whatever rounding leaves.
         kind = detail = "degenerate"
-        if params.is_circle_law:
+        if model.is_circle_law and fkind:
             fkind = "degenerate"
-        if flock_kind != "saddle":
+        if flock_kind and flock_kind != "saddle":
             flock_kind = "degenerate"
     return Stability(
         jacobian=J1,
@@ -409,9 +628,11 @@ def stability(params: HerdingParams, eq: Equilibrium) -> Stability:
         detail=detail,
         rate=float(-np.max(lam1.real)),
         follower_kind=fkind,
-        follower_rate=float(-np.max(lam2.real)),
+        follower_rate=frate,
         flock_kind=flock_kind,
-        flock_rate=float(-np.max(both.real)),
+        flock_rate=flock_rate,
+        jacobians=how,
+        note=note,
     )
 
 
@@ -422,15 +643,25 @@ class TheoryReport:
     :meth:`to_dict` is the JSON contract of ``herdkit equilibrium --json``: ``params``, ``kappa``,
     ``conditions`` {name: {value, bound, holds, ...}} and ``equilibria``
     [{r, psi, u, v, pursuer_radius, eigenvalues, follower_eigenvalues, kind, rate, ...}],
-    plus ``reason`` (why there are none, else empty).
+    plus ``reason`` (why there are none, else empty), ``counting``, ``region``,
+    ``undecided`` and ``notes`` (how the equilibria were counted; see
+    :class:`herdkit.equilibria.EquilibriumReport`).
     """
 
-    params: HerdingParams
+    params: Params
     kappa: float | None
     conditions: dict[str, Condition]
     equilibria: tuple[Equilibrium, ...]
     stabilities: tuple[Stability, ...]
     reason: str = ""
+    counting: str = "closed-form"
+    region: tuple[float, float] | None = None
+    undecided: tuple[tuple[float, float], ...] = ()
+    notes: tuple[str, ...] = ()
+
+    @property
+    def model(self) -> Model:
+        return as_model(self.params)
 
     def to_dict(self) -> dict[str, Any]:
         rows = []
@@ -442,20 +673,26 @@ class TheoryReport:
             "conditions": {name: c.to_dict() for name, c in self.conditions.items()},
             "equilibria": rows,
             "reason": self.reason,
+            "counting": self.counting,
+            "region": None if self.region is None else list(self.region),
+            "undecided": [list(p) for p in self.undecided],
+            "notes": list(self.notes),
         }
 
 
 @refuse_overflow
-def theory_report(params: HerdingParams, kappa: float | None = None) -> TheoryReport:
-    """Conditions, all equilibria and their stability for one parameter set (never refused).
+def theory_report(params: Params, kappa: float | None = None, **options: Any) -> TheoryReport:
+    """Conditions, all equilibria and their stability for one parameter set or model (never refused).
 
     Parameters
     ----------
-    params : HerdingParams
+    params : HerdingParams or Model
     kappa : float, optional
         κ = r0(0); required for the spiral law, ignored for the circle law.
+    options
+        ``method``, ``r_min``, ``r_max`` of :func:`herdkit.equilibria.equilibrium_report`.
     """
-    rep = equilibrium_report(params, kappa)
+    rep = equilibrium_report(params, kappa, **options)
     return TheoryReport(
         params=rep.params,
         kappa=rep.kappa,
@@ -463,4 +700,8 @@ def theory_report(params: HerdingParams, kappa: float | None = None) -> TheoryRe
         equilibria=rep.equilibria,
         stabilities=tuple(stability(rep.params, e) for e in rep.equilibria),
         reason=rep.reason,
+        counting=rep.counting,
+        region=rep.region,
+        undecided=rep.undecided,
+        notes=rep.notes,
     )
