@@ -24,9 +24,10 @@ on. How the pursuer radius r_p is obtained (``m.mode``):
     cubic Hermite interpolation on (r_p, ṙ_p = k1 r_p ṙ0).
 
 The frame turns at the pursuer's circling rate θ̇: ω without a speed limit
-(``m.limit`` = ∞), otherwise ``circling_rate(r_p, ṙ_p, ω, limit)`` with ṙ_p = 0 (fixed),
-ṙ_p = k1 r_p ṙ of the evader's own radial rate (own) or the derivative of the table's
-interpolant (table).
+(``m.limit`` = ∞), otherwise ``circling_rate(r_p, ṙ_p, ω, limit)`` with ṙ_p = 0 (fixed) or
+ṙ_p = k1 r_p ṙ of the evader's own radial rate (own); in the table mode it is the
+derivative of the interpolant of the pursuer's angle θ(t), which the leader table
+records from the leader's own circling rate (columns 4-7 of ``tab``).
 
 A user's law (``LAW_CUSTOM``) is not compiled into this module: a second instance of
 it is executed from the same source with ``_CUSTOM_SPEED`` (the law's compiled function)
@@ -168,20 +169,6 @@ def hermite_poly(t, inv_dt, coef):
     return coef[i, 0] + s * (coef[i, 1] + s * (coef[i, 2] + s * coef[i, 3]))
 
 
-@_ijit
-def hermite_poly_slope(t, inv_dt, coef):
-    """(value, time derivative) of the interpolant of :func:`hermite_poly` at t."""
-    n = coef.shape[0]
-    x = t * inv_dt
-    i = int(x) if x > 0.0 else 0
-    if i > n - 1:
-        i = n - 1
-    s = x - i
-    value = coef[i, 0] + s * (coef[i, 1] + s * (coef[i, 2] + s * coef[i, 3]))
-    slope = (coef[i, 1] + s * (2.0 * coef[i, 2] + 3.0 * s * coef[i, 3])) * inv_dt
-    return value, slope
-
-
 def hermite_coefficients(dt, values, slopes):
     """Rows (c0, c1, c2, c3) of the cubic Hermite interpolant on each interval [t_i, t_i+1]."""
     v0, v1 = values[:-1], values[1:]
@@ -213,10 +200,17 @@ def fixed_rate(rp, m):
 
 @_ijit
 def table_state(t, m, tab):
-    """(r_p, θ̇) of a follower at time t: the table's interpolant and, under a limit, its derivative."""
+    """(r_p, θ̇) of a follower at time t: r_p from the table's columns 0-3; ω without a speed limit, else the
+    derivative of the interpolant of the pursuer's angle θ(t) in columns 4-7 (see ``LeaderTable``)."""
     if m.limit < math.inf:
-        rp, rp_dot = hermite_poly_slope(t, m.inv_dt, tab)
-        return rp, _circling_rate(rp, rp_dot, m.omega, m.limit)
+        n = tab.shape[0]
+        x = t * m.inv_dt
+        i = int(x) if x > 0.0 else 0
+        if i > n - 1:
+            i = n - 1
+        s = x - i
+        rp = tab[i, 0] + s * (tab[i, 1] + s * (tab[i, 2] + s * tab[i, 3]))
+        return rp, (tab[i, 5] + s * (2.0 * tab[i, 6] + 3.0 * s * tab[i, 7])) * m.inv_dt
     return hermite_poly(t, m.inv_dt, tab), m.omega
 
 
@@ -462,14 +456,14 @@ def lyapunov(j11, j12, j21, j22):
 
 
 @_jit
-def vdot_ok(us, vs, p11, p12, p22, level, rp, drp, drp_dot, kappa, m, tab, n_angles, min_clearance):
+def vdot_ok(us, vs, p11, p12, p22, level, rp, drp, drate, kappa, m, tab, n_angles, min_clearance):
     """V̇ = 2 δᵀ P f(x* + δ) < 0 at n_angles points of the ellipse δᵀ P δ = level?
 
     With ``drp > 0`` (fixed-radius field only) the check is made at r_p − drp, r_p and
     r_p + drp: the follower field while the leader is still within drp of R*. Under a
-    speed limit the frame's rate depends on ṙ_p too; the field is affine in the rate and
-    the rate falls with |ṙ_p|, so with ``drp_dot > 0`` (a bound on |ṙ_p|) each radius is
-    also checked at the slowest rate, circling_rate(r_p, drp_dot).
+    speed limit the frame's rate θ̇ varies too; with ``drate > 0`` (a bound on |θ̇ − θ̇*|,
+    θ̇* the rate at r_p) each radius is checked at θ̇* − drate and θ̇* + drate instead: the
+    field, and so V̇, is affine in the rate, so the two ends cover every rate between.
     """
     l11 = math.sqrt(p11)
     l21 = p12 / l11
@@ -491,17 +485,19 @@ def vdot_ok(us, vs, p11, p12, p22, level, rp, drp, drp_dot, kappa, m, tab, n_ang
                 fu, fv = rhs(0.0, x, y, kappa, m, tab)
             else:
                 rp_here = rp + (q - 1.0) * drp if drp > 0.0 else rp
-                fu, fv = rhs_rp(x, y, rp_here, fixed_rate(rp_here, m), m)
+                spread = drate > 0.0 and m.limit < math.inf
+                rate = fixed_rate(rp, m) - drate if spread else fixed_rate(rp_here, m)
+                fu, fv = rhs_rp(x, y, rp_here, rate, m)
+                if spread:
+                    fu2, fv2 = rhs_rp(x, y, rp_here, rate + 2.0 * drate, m)
+                    vd2 = 2.0 * (d1 * (p11 * fu2 + p12 * fv2) + d2 * (p12 * fu2 + p22 * fv2))
+                    if not (vd2 < 0.0):
+                        return False
             if (x - rp_here) ** 2 + y * y < min_clearance * min_clearance:
                 return False
             vd = 2.0 * (d1 * (p11 * fu + p12 * fv) + d2 * (p12 * fu + p22 * fv))
             if not (vd < 0.0):
                 return False
-            if rp >= 0.0 and drp_dot > 0.0 and m.limit < math.inf:
-                fu, fv = rhs_rp(x, y, rp_here, _circling_rate(rp_here, drp_dot, m.omega, m.limit), m)
-                vd = 2.0 * (d1 * (p11 * fu + p12 * fv) + d2 * (p12 * fu + p22 * fv))
-                if not (vd < 0.0):
-                    return False
     return True
 
 

@@ -182,7 +182,7 @@ def own_model(params: Any) -> EngineModel:
 
 def table_model(params: Any, table: "LeaderTable") -> EngineModel:
     """Followers of a leader whose radius is read from ``table``."""
-    return engine_model(params, K.MODE_TABLE, dt=table.dt, tab=table.rp_coef)
+    return engine_model(params, K.MODE_TABLE, dt=table.dt, tab=table.kernel_tab)
 
 
 def check_independent(model: Model, what: str) -> None:
@@ -298,13 +298,15 @@ class LeaderTable:
     ellipse of its equilibrium ``equilibrium``; ``drp[i]`` bounds |r_p(s) − R*| for
     all s ≥ t_i (inf before settling) and ``rpmax[i]`` bounds r_p(s) for all s ≥ t_i
     (inf if the leader never settles): an evader with r ≥ rpmax has ṙ > 0 for ever.
-    ``rpdot_max[i]`` bounds |ṙ_p(s)| of the interpolant for s ≥ t_i (what the
-    followers' circling rate depends on under a speed limit).
-
     The pursuer's angle: ``theta[i]`` = θ(t_i) and ``theta_dot[i]`` = θ̇(t_i). Without a
-    speed limit θ = ωt exactly; with one, θ̇ = circling_rate(r_p, ṙ_p, ω, v) of the
-    interpolant the followers read, integrated interval by interval (5-point
-    Gauss–Legendre), so that θ(t) is the angle of the frame their (u, v) turn with.
+    speed limit θ = ωt exactly; with one, θ̇ = circling_rate(r_p, ṙ_p, ω, v) is the
+    leader's (the model's field at its state), integrated along the leader between the
+    samples (see ``_leader_angle``), and the followers' frame turns with the cubic
+    Hermite interpolant of (θ, θ̇) (``theta_coef``; :meth:`theta_at`): its derivative is
+    their circling rate. ``drate[i]`` bounds |θ̇(s) − θ̇*| of that interpolant for s ≥ t_i
+    (θ̇* the rate at R*; 0 without a limit), which the follower certificates allow for.
+    ``kernel_tab`` is what the kernels read: the r_p coefficients, and under a limit
+    the θ coefficients beside them (columns 4-7).
     """
 
     model: Model
@@ -320,9 +322,11 @@ class LeaderTable:
     rp_coef: Array
     drp: Array
     rpmax: Array
-    rpdot_max: Array
     theta: Array
     theta_dot: Array
+    theta_coef: Array | None
+    drate: Array
+    kernel_tab: Array
     t_valid: float
     status: int
     settle_time: float
@@ -353,51 +357,82 @@ class LeaderTable:
         return np.array([K.hermite_poly(x, 1.0 / self.dt, self.rp_coef) for x in tt]).reshape(np.shape(t))
 
     def theta_at(self, t: ArrayLike) -> Array:
-        """The pursuer's angle θ(t): ωt exactly without a speed limit, else Hermite interpolation on (θ, θ̇)."""
+        """The pursuer's angle θ(t) as the followers' frame turns: ωt exactly without a speed limit, else the
+        cubic Hermite interpolant of (θ, θ̇) on the table."""
         tt = np.asarray(t, dtype=float)
-        if self.model.pursuer.speed_limit is None:
+        if self.theta_coef is None:
             return self.model.omega * tt
-        coef = K.hermite_coefficients(self.dt, self.theta, self.theta_dot)
-        return _hermite_eval(coef, 1.0 / self.dt, tt)
-
-
-def _hermite_eval(coef: Array, inv_dt: float, t: Array) -> Array:
-    """:func:`_kernels.hermite_poly` on arrays of times (NumPy)."""
-    x = np.asarray(t, dtype=float) * inv_dt
-    i = np.clip(np.where(x > 0.0, x, 0.0).astype(np.int64), 0, coef.shape[0] - 1)
-    s = x - i
-    c = coef[i]
-    return c[..., 0] + s * (c[..., 1] + s * (c[..., 2] + s * c[..., 3]))
+        x = tt / self.dt
+        i = np.clip(np.where(x > 0.0, x, 0.0).astype(np.int64), 0, self.theta_coef.shape[0] - 1)
+        return _poly(self.theta_coef[i], x - i)
 
 
 _GAUSS_S, _GAUSS_W = np.polynomial.legendre.leggauss(5)
 _GAUSS_S = 0.5 * (_GAUSS_S + 1.0)  # nodes and weights on [0, 1]
 _GAUSS_W = 0.5 * _GAUSS_W
+MAX_ADAPTIVE = 2000
+"""Intervals of one leader table whose angle increment is integrated adaptively (the rest by Gauss–Legendre)."""
 
 
-def _pursuer_angle(model: Model, grid: Array, dt: float, coef: Array) -> Array:
-    """θ(t_i): ωt exactly without a limit; otherwise ∫ circling_rate(r_p, ṙ_p) of the interpolant, per interval."""
+def _poly(c: Array, s: Array) -> Array:
+    return c[..., 0] + s * (c[..., 1] + s * (c[..., 2] + s * c[..., 3]))
+
+
+def _slope(c: Array, s: Array) -> Array:
+    """d/ds of :func:`_poly`."""
+    return c[..., 1] + s * (2.0 * c[..., 2] + 3.0 * s * c[..., 3])
+
+
+def _leader_angle(model: Model, kappa: float, grid: Array, dt: float, uv: Array, vel: Array, rate: Array) -> Array:
+    """θ(t_i) of the pursuer driven by the leader: ωt exactly without a speed limit; with one, the integral of
+    the leader's circling rate θ̇ = circling_rate(r_p, ṙ_p) (the model's field) along the cubic Hermite
+    interpolant of the leader's (u, v) between the samples.
+
+    The rate is integrated on the leader's smooth (u, v), not on r_p(t): r_p = R e^{k1 (|w| − κ)} has a
+    corner where the leader passes (near) the target, which no cubic of r_p follows, and θ̇ depends on
+    ṙ_p. Each interval is integrated by 5-point Gauss–Legendre on each half; where that differs from one
+    5-point rule on the whole interval by more than 1e-13 dt (θ̇ switches form: the limit starts or
+    stops binding, |ṙ_p| reaches v, or the leader passes the target) by adaptive quadrature (QUADPACK),
+    on at most MAX_ADAPTIVE intervals, the worst first.
+    """
     p = model.pursuer
     if p.speed_limit is None:
         return p.omega * grid
-    s = _GAUSS_S[None, :]
-    c = coef[:, None, :]
-    rp_q = c[..., 0] + s * (c[..., 1] + s * (c[..., 2] + s * c[..., 3]))
-    rpd_q = (c[..., 1] + s * (2.0 * c[..., 2] + 3.0 * s * c[..., 3])) / dt
-    rate_q = F.circling_rate(rp_q, rpd_q, p.omega, p.limit)
-    steps = dt * (rate_q @ _GAUSS_W)
+    from scipy.integrate import quad
+
+    cu = K.hermite_coefficients(dt, uv[:, 0], vel[:, 0])
+    cv = K.hermite_coefficients(dt, uv[:, 1], vel[:, 1])
+
+    def rate_at(rows: Array, s: Array) -> Array:
+        w = np.stack([_poly(cu[rows], s), _poly(cv[rows], s)], axis=-1)
+        return model.field(w[..., None, :], kappa, 0)[3]
+
+    rows = np.arange(cu.shape[0])[:, None]
+    whole = rate_at(rows, _GAUSS_S[None, :]) @ _GAUSS_W
+    halves = 0.5 * (rate_at(rows, 0.5 * _GAUSS_S[None, :]) @ _GAUSS_W
+                    + rate_at(rows, 0.5 + 0.5 * _GAUSS_S[None, :]) @ _GAUSS_W)
+    steps = dt * halves
+    gap = np.abs(halves - whole)
+    rough = np.flatnonzero(gap > 1e-13)
+    rough = rough[np.argsort(gap[rough])[::-1][:MAX_ADAPTIVE]]
+    for i in rough:
+        row = np.array([i])
+        steps[i] = dt * quad(lambda s: float(rate_at(row, np.array([s]))[0]), 0.0, 1.0, epsabs=1e-15,
+                             epsrel=1e-13, limit=200)[0]
     return np.concatenate([[0.0], np.cumsum(steps)])
 
 
-def _slope_bound(coef: Array, dt: float) -> Array:
-    """max |d/dt| of the Hermite interpolant on each interval (a quadratic in s: endpoints and vertex)."""
+def _slope_range(coef: Array, dt: float) -> tuple[Array, Array]:
+    """(min, max) of d/dt of the Hermite interpolant on each interval (a quadratic in s: ends and vertex)."""
     c1, c2, c3 = coef[:, 1], coef[:, 2], coef[:, 3]
-    ends = np.maximum(np.abs(c1), np.abs(c1 + 2.0 * c2 + 3.0 * c3))
+    ends = np.stack([c1, c1 + 2.0 * c2 + 3.0 * c3], -1)
     with np.errstate(divide="ignore", invalid="ignore"):
         sv = np.where(c3 != 0.0, -c2 / (3.0 * c3), -1.0)
     inner = (sv > 0.0) & (sv < 1.0)
-    vertex = np.abs(c1 + sv * (2.0 * c2 + 3.0 * sv * c3))
-    return np.where(inner, np.maximum(ends, vertex), ends) / dt
+    vertex = np.where(inner, c1 + sv * (2.0 * c2 + 3.0 * sv * c3), c1)
+    lo = np.minimum(ends.min(-1), vertex)
+    hi = np.maximum(ends.max(-1), vertex)
+    return lo / dt, hi / dt
 
 
 def leader_table(
@@ -445,7 +480,8 @@ def leader_table(
     uv = out[:, 0, :]
     r = np.hypot(uv[:, 0], uv[:, 1])
     vel, rp, rp_dot, rate = model.field(uv[:, None, :], kappa, 0)
-    dr = radial_velocity(uv, vel[:, 0, :])
+    vel = vel[:, 0, :]
+    dr = radial_velocity(uv, vel)
     rp = np.ascontiguousarray(rp)
     rp_dot = np.ascontiguousarray(rp_dot)
     rp_coef = K.hermite_coefficients(dt, rp, rp_dot)
@@ -481,9 +517,20 @@ def leader_table(
                 tail = r_star + bound[-1]
                 rpmax = np.maximum(np.maximum.accumulate(rp_hi[::-1])[::-1], tail)
                 rpmax[i_l:] = np.minimum(rpmax[i_l:], r_star + bound[i_l:] + 1e-12)
-    slope = _slope_bound(rp_coef, dt) * (1.0 + 1e-9) + 1e-15
-    rpdot_max = np.append(np.maximum.accumulate(slope[::-1])[::-1], abs(float(rp_dot[-1])))
-    theta = _pursuer_angle(model, grid, dt, rp_coef)
+    theta = _leader_angle(model, kappa, grid, dt, uv, vel, rate)
+    drate = np.zeros(n)
+    if model.pursuer.speed_limit is None:
+        theta_coef, kernel_tab = None, rp_coef
+    else:
+        theta_coef = K.hermite_coefficients(dt, theta, rate)
+        kernel_tab = np.ascontiguousarray(np.hstack([rp_coef, theta_coef]))
+        if eq is not None:
+            star = float(F.circling_rate(eq.pursuer_radius, 0.0, model.omega, model.pursuer.limit))
+            lo, hi = _slope_range(theta_coef, dt)
+            dev = np.maximum(np.abs(lo - star), np.abs(hi - star)) * (1.0 + 1e-9) + 1e-15
+            drate = np.append(np.maximum.accumulate(dev[::-1])[::-1], abs(float(rate[-1]) - star))
+        else:
+            drate = np.full(n, np.inf)
     return LeaderTable(
         model=model,
         kappa=kappa,
@@ -498,9 +545,11 @@ def leader_table(
         rp_coef=rp_coef,
         drp=drp,
         rpmax=np.ascontiguousarray(rpmax),
-        rpdot_max=rpdot_max,
         theta=theta,
         theta_dot=np.ascontiguousarray(rate),
+        theta_coef=theta_coef,
+        drate=drate,
+        kernel_tab=kernel_tab,
         t_valid=t_valid,
         status=int(status),
         settle_time=settle_time,
@@ -514,8 +563,8 @@ def follower_target(params: Model | HerdingParams, table: LeaderTable, u: float,
     which it may be used: the largest leader deviation drp for which the boundary of
     the certified ellipse still contracts is found by bisection; t_from is the first
     table time with drp(t) ≤ that value. Under a speed limit each candidate drp is
-    checked with the circling rate slowed by the largest |ṙ_p| the table still shows
-    from the first time its deviation is within drp (``rpdot_max``)."""
+    checked with every circling rate the followers still see from the first time the
+    leader's deviation is within drp (``drate``)."""
     model = as_model(params)
     if not table.settled:
         raise ValueError("the leader does not settle within t_final, so followers have no equilibrium to reach.")
@@ -528,12 +577,12 @@ def follower_target(params: Model | HerdingParams, table: LeaderTable, u: float,
     lo, hi = 0.0, 1e-2 * r_star
     for _ in range(40):
         mid = 0.5 * (lo + hi)
-        drp_dot = 0.0
+        drate = 0.0
         if limited:
             within = np.flatnonzero(table.drp <= mid)
-            drp_dot = float(table.rpdot_max[within[0]]) if within.size else math.inf
-        ok = math.isfinite(drp_dot) and em.kernels.vdot_ok(
-            base.u, base.v, *base.P, base.level, r_star, mid, drp_dot, 0.0, em.m, em.tab, N_ANGLES,
+            drate = float(table.drate[within[0]]) if within.size else math.inf
+        ok = math.isfinite(drate) and em.kernels.vdot_ok(
+            base.u, base.v, *base.P, base.level, r_star, mid, drate, 0.0, em.m, em.tab, N_ANGLES,
             0.5 * math.hypot(base.u - r_star, base.v))
         lo, hi = (mid, hi) if ok else (lo, mid)
     max_drp = lo
