@@ -14,8 +14,10 @@ bisected (at the geometric mean while hi/lo > 4, else at the midpoint; a split p
 is moved until h there is proved non-zero, so no root sits on a split point). A
 piece X = [a, b] is
 
-* dropped when ρ(X) − X < 0 on all of X (outside the domain);
-* dropped when the enclosure of h(X) excludes 0 (no root);
+* dropped when ρ(r) < r on all of X (outside the domain);
+* dropped when an enclosure of h(X) excludes 0 (no root) — the enclosure is built from
+  the ends of X by monotonicity of ρ, s and Ω (so it stays tight however wide the
+  range of ρ), or is the centred form h(m) + h'(X)(X − m);
 * dropped when h'(X) excludes 0 and h(a), h(b) have the same proved sign (monotone, no root);
 * accepted as holding exactly one root, a simple one, when h(a) and h(b) have proved
   opposite signs (intermediate value theorem: at least one) and the enclosure of h'(X)
@@ -151,9 +153,9 @@ class Problem:
         return self.log_speed(ld) - math.log(r) - log_rate
 
     def h(self, r: float) -> float:
-        """h(r) in floats (NaN off the domain)."""
+        """h(r) in floats (NaN off the domain, and where ρ(r) overflows)."""
         ld = self.log_distance(r)
-        if not ld == ld:
+        if not ld == ld or self.log_rho(r) > 700.0:
             return math.nan
         rho = self.rho(r)
         with np.errstate(all="ignore"):
@@ -284,7 +286,7 @@ class _Interval:
     def _rho(self, X: Any) -> Any:
         return self.R * (self.k1 * (X - self.kappa)).exp()
 
-    def _W(self, X: Any, rho: Any) -> Any:
+    def _W(self, X: Any, rho: Any) -> Any:  # at points (and balls)
         """Ω(ρ) r over X."""
         if self.limit is None:
             return self.omega * X
@@ -293,30 +295,36 @@ class _Interval:
     def hull(self, a: float, b: float) -> Any:
         return self.arb.union(self.arb(a), self.arb(b))
 
-    def outside(self, X: Any) -> bool:
-        """ρ(X) < X on all of X (proved)."""
-        return bool((self._rho(X) - X) < 0)
+    def outside(self, a: float, b: float) -> bool:
+        """ρ(r) < r on all of [a, b] (proved): ρ is increasing, so ρ(b) < a suffices."""
+        return bool(self._rho(self.arb(b)) < self.arb(a))
 
-    def excludes_zero(self, X: Any) -> bool:
-        """The enclosure of h over X ∩ domain excludes 0."""
-        arb = self.arb
-        rho = self._rho(X)
-        d2 = (rho - X) * (rho + X)
-        d2_hi = d2.upper()
+    def excludes_zero(self, a: float, b: float) -> bool:
+        """An enclosure of h over [a, b] ∩ domain excludes 0.
+
+        Built from the ends, by monotonicity, so that it stays tight however wide the
+        range of ρ is (a single ball of [e^4500, e^4950] would contain 0): for r in [a, b],
+        ρ(a) ≤ ρ ≤ ρ(b), ρ(a)² − b² ≤ d² ≤ ρ(b)² − a², s(d_hi) ≤ s ≤ s(d_lo) (s decreasing)
+        and min(ω, v/ρ(b)) a ≤ Ω r ≤ min(ω, v/ρ(a)) b.
+        """
+        A, B = self.arb(a), self.arb(b)
+        rho_a, rho_b = self._rho(A), self._rho(B)
+        d2_hi = (rho_b * rho_b - A * A).upper()
         if d2_hi < 0:
             return True  # outside the domain: nothing to find
-        d2_lo = d2.lower()
-        d_hi = d2_hi.sqrt()
-        d_lo = d2_lo.sqrt() if d2_lo > 0 else None
-        W = self._W(X, rho)
+        d2_lo = (rho_a * rho_a - B * B).lower()
+        if self.limit is None:
+            W_lo, W_hi = self.omega * A, self.omega * B
+        else:
+            W_lo = self.arb.min(self.omega, self.limit / rho_b) * A
+            W_hi = self.arb.min(self.omega, self.limit / rho_a) * B
         law = self.p.law
-        s_low = _speed_point(law, d_hi) if d_hi > 0 else _speed_at_zero(law)
-        if s_low is not None and s_low - W.upper() > 0:
+        s_low = _speed_point(law, d2_hi.sqrt()) if d2_hi > 0 else _speed_at_zero(law)
+        if s_low is not None and s_low - W_hi > 0:
             return True
-        s_high = _speed_point(law, d_lo) if d_lo is not None else _speed_at_zero(law)
-        if s_high is not None and s_high - W.lower() < 0:
+        s_high = _speed_point(law, d2_lo.sqrt()) if d2_lo > 0 else _speed_at_zero(law)
+        if s_high is not None and s_high - W_lo < 0:
             return True
-        del arb
         return False
 
     def value(self, x: float) -> Any | None:
@@ -439,7 +447,7 @@ def isolate(problem: Problem, r_min: float, r_max: float) -> Isolation:
         raise ValueError(f"the {problem.law.name} law has no interval version; use the sampled scan.")
     with ctx.workprec(PRECISION):
         iv = _Interval(problem)
-        below = "none" if iv.excludes_zero(iv.hull(0.0, r_min)) else "undecided"
+        below = "none" if iv.excludes_zero(0.0, r_min) else "undecided"
         stack = [(r_min, r_max, 0)]
         accepted: list[tuple[float, float, int]] = []
         undecided: list[tuple[float, float]] = []
@@ -458,10 +466,9 @@ def isolate(problem: Problem, r_min: float, r_max: float) -> Isolation:
                 undecided.append((a, b))
                 undecided.extend((x, y) for x, y, _ in stack)
                 break
-            X = iv.hull(a, b)
-            if iv.outside(X) or iv.excludes_zero(X):
+            if iv.outside(a, b) or iv.excludes_zero(a, b):
                 continue
-            dh = iv.derivative(X)
+            dh = iv.derivative(iv.hull(a, b))
             if dh is not None and iv.mean_value_excludes_zero(a, b, dh):
                 continue
             sa, sb = sign(a), sign(b)

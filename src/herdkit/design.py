@@ -1,13 +1,18 @@
 """Inverse design: choose ω (and, for the circle law, R) to put the evaders where you want them.
 
-From eq. ``cubic_equation`` an equilibrium at radius ε needs
+For any model an equilibrium at radius ε needs s(√(ρ(ε)² − ε²)) = Ω ε (see
+:mod:`herdkit.equilibria`), i.e. the circling rate there
 
-    ω = k / (ε (R*² − ε²)),   R* = R e^{k1 (ε − κ)}   (R* = R for the circle law),
+    Ω = s(√(ρ(ε)² − ε²)) / ε,   ρ(ε) = R e^{k1 (ε − κ)}   (ρ = R for the circle law),
 
-which is possible iff R* > ε. That the root at ε is then the *stable* one is a
-separate question, checked here with the Jacobians of :mod:`herdkit.stability`:
-for the circle law the root at ε is the stable r_s2 iff ε < R/√3 (Lemma 19,
-Theorem 23), otherwise it is the saddle r_s1.
+which is possible iff ρ(ε) > ε. Without a speed limit Ω = ω; for the paper's law
+s = k/d² this is ω = k / (ε (R*² − ε²)) (from eq. ``cubic_equation``). With a speed
+limit v the pursuer circles at rest at min(ω, v/ρ(ε)), so ε is reachable only when
+s(√(ρ² − ε²))/ε ≤ v/ρ(ε), and then ω = s/ε. That the root at ε is then the *stable* one
+is a separate question, checked here with the Jacobians of :mod:`herdkit.stability`
+(analytic for the paper's model, numeric for any other): for the paper's circle law
+the root at ε is the stable r_s2 iff ε < R/√3 (Lemma 19, Theorem 23), otherwise it is
+the saddle r_s1.
 
 For the circle law the paper remarks (after Theorem 23) that the final radius and
 the convergence rate can be set independently through ω and R.
@@ -32,9 +37,12 @@ from scipy.optimize import brentq
 
 from ._validate import positive as _positive
 from ._validate import refuse_overflow
-from .equilibria import Equilibrium, _check_kappa, equilibria
+from .equilibria import Equilibrium, _check_kappa, _check_params, equilibria
+from .model import Model, as_model
 from .params import HerdingParams, as_flock, kappa_of
 from .stability import Stability, stability
+
+Params = HerdingParams | Model
 
 __all__ = [
     "Design",
@@ -56,18 +64,18 @@ class Design:
 
     Attributes
     ----------
-    params : HerdingParams
-        The law with the designed ω.
+    params : HerdingParams or Model
+        The law with the designed ω (of the type given).
     kappa : float or None
     radius : float
         The requested ε.
     omega : float
-        ω = k / (ε (R*² − ε²)).
+        ω = s(√(ρ(ε)² − ε²)) / ε; k / (ε (R*² − ε²)) for the paper's law.
     equilibrium : Equilibrium
         The equilibrium at ε (r = ε up to rounding).
     stability : Stability
     pursuer_speed : float
-        R* ω, the pursuer's speed on its limit circle.
+        R* Ω, the pursuer's speed on its limit circle (Ω = ω unless a speed limit binds).
     flock_stable : bool
         True when followers converge too (J2 stable as well as J1).
     note : str
@@ -104,14 +112,20 @@ class Design:
 
 
 @refuse_overflow
-def design_omega(params: HerdingParams, radius: float, *, kappa: float | None = None) -> Design:
-    """ω that places the stable equilibrium of the farthest evader at ``radius`` (from eq. ``cubic_equation``).
+def design_omega(params: Params, radius: float, *, kappa: float | None = None) -> Design:
+    """ω that places the stable equilibrium of the farthest evader at ``radius`` (any model).
+
+    ω = s(√(ρ(ε)² − ε²))/ε with ρ(ε) = R e^{k1 (ε − κ)} (module docstring); for the
+    paper's law ω = k / (ε (R*² − ε²)) from eq. ``cubic_equation``. With a speed limit v
+    the pursuer circles at rest at min(ω, v/ρ(ε)): a radius that needs a faster circling
+    than v/ρ(ε) is refused. Stability is checked with the Jacobians of
+    :func:`herdkit.stability.stability` (numeric for a model that is not the paper's).
 
     Parameters
     ----------
-    params : HerdingParams
-        The law whose k, R and k1 are kept; its ω is what is designed (the returned
-        ``Design.params`` carries the new ω).
+    params : HerdingParams or Model
+        The law whose other numbers are kept; its ω is what is designed (the returned
+        ``Design.params``, of the same type, carries the new ω).
     radius : float
         The requested equilibrium radius ε > 0.
     kappa : float, optional
@@ -125,9 +139,9 @@ def design_omega(params: HerdingParams, radius: float, *, kappa: float | None = 
     Raises
     ------
     ValueError
-        When no ω can place an equilibrium at ε (R* ≤ ε), or when the equilibrium
-        there is not stable for the farthest evader (for the circle law: ε ≥ R/√3,
-        where it is the saddle r_s1).
+        When no ω can place an equilibrium at ε (ρ(ε) ≤ ε, or a speed limit too low),
+        or when the equilibrium there is not stable for the farthest evader (for the
+        paper's circle law: ε ≥ R/√3, where it is the saddle r_s1).
 
     Examples
     --------
@@ -135,13 +149,78 @@ def design_omega(params: HerdingParams, radius: float, *, kappa: float | None = 
     >>> round(hk.design_omega(hk.HerdingParams(k1=0.0), radius=0.1).omega, 6)
     2.506266
     """
-    if not isinstance(params, HerdingParams):
-        raise TypeError(f"`params` must be a HerdingParams, got {type(params).__name__}.")
-    k, R = params.k, params.R
+    model = as_model(params)
     eps = _positive("radius", radius)
-    probe = params
-    kappa = _check_kappa(probe, kappa)
-    if probe.is_circle_law:
+    kappa = _check_kappa(model, kappa)
+    if model.is_paper:
+        return _paper_design(params, model.params, eps, kappa)
+    return _model_design(params, model, eps, kappa)
+
+
+def _pursuer_radius_at(model: Model, eps: float, kappa: float | None) -> float:
+    """ρ(ε) = R e^{k1 (ε − κ)}, refused where it overflows or does not exceed ε."""
+    R = model.R
+    if model.is_circle_law:
+        if eps >= R:
+            raise ValueError(
+                f"`radius` = {eps:g} cannot be an equilibrium radius of the circle law with R = {R:g}: "
+                f"equilibria satisfy r < R; choose a smaller radius."
+            )
+        return R
+    exponent = model.k1 * (eps - kappa)
+    if exponent + math.log(R) > 700.0:
+        raise ValueError(f"`radius` = {eps:g} makes the pursuer radius R e^(k1 (radius - kappa)) overflow; choose a smaller radius.")
+    rho = R * math.exp(exponent)
+    if rho <= eps:
+        raise ValueError(
+            f"no omega places an equilibrium at `radius` = {eps:g}: the pursuer radius there, "
+            f"R e^(k1 (radius - kappa)) = {rho:.6g}, must exceed the radius; "
+            "choose a smaller radius, a larger R or a smaller kappa."
+        )
+    return rho
+
+
+def _model_design(given: Params, model: Model, eps: float, kappa: float | None) -> Design:
+    rho = _pursuer_radius_at(model, eps, kappa)
+    d = math.sqrt((rho - eps) * (rho + eps))
+    with np.errstate(all="ignore"):
+        speed = float(model.evader.speed(d))
+    if not (math.isfinite(speed) and speed > 0.0):
+        raise ValueError(f"no omega places an equilibrium at `radius` = {eps:g}: the law gives the speed {speed:g} at "
+                         f"the distance {d:.6g} from the pursuer there, and holding an evader needs a positive one.")
+    omega = speed / eps
+    limit = model.pursuer.limit
+    if omega > (limit / rho) * (1.0 + 1e-12):
+        raise ValueError(
+            f"`radius` = {eps:g} is unreachable with the speed limit {limit:g}: holding an evader there needs the "
+            f"pursuer to circle at s(d)/radius = {omega:.6g}, but at its radius {rho:.6g} the limit allows at most "
+            f"{limit / rho:.6g}; choose a larger radius or a larger speed_limit."
+        )
+    designed = model.with_(omega=omega)
+    eq = Equilibrium.at(eps, rho)
+    st = stability(designed, eq)
+    if st.kind != "stable":
+        raise ValueError(
+            f"the equilibrium at `radius` = {eps:g} (omega = {omega:.6g}) is a {st.kind} point for the farthest "
+            "evader, not a stable one; choose another radius."
+        )
+    flock_stable = st.flock_kind == "stable"
+    if not st.follower_kind:
+        note = st.note
+    elif not flock_stable:
+        note = (f"Followers do not converge to this equilibrium (their Jacobian J2 is {st.follower_kind}); only a "
+                "single evader is herded to it.")
+    else:
+        note = ""
+    out_params = designed if isinstance(given, Model) else given
+    rate = min(omega, limit / rho)
+    return Design(out_params, kappa, eps, omega, eq, st, rho * rate, flock_stable, note)
+
+
+def _paper_design(given: Params, params: HerdingParams, eps: float, kappa: float | None) -> Design:
+    """The paper's model: ω = k / (ε (R*² − ε²)), the closed-form roots and analytic Jacobians."""
+    k, R = params.k, params.R
+    if params.is_circle_law:
         pursuer_radius = R
         if eps >= R:
             raise ValueError(
@@ -154,18 +233,9 @@ def design_omega(params: HerdingParams, radius: float, *, kappa: float | None = 
                 f"(Lemma 19: r_s2 < R/sqrt(3) = {R / math.sqrt(3.0):.6g}); choose a smaller radius or a larger R."
             )
     else:
-        exponent = probe.k1 * (eps - kappa)
-        if exponent + math.log(R) > 700.0:
-            raise ValueError(f"`radius` = {eps:g} makes the pursuer radius R e^(k1 (radius - kappa)) overflow; choose a smaller radius.")
-        pursuer_radius = R * math.exp(exponent)
-        if pursuer_radius <= eps:
-            raise ValueError(
-                f"no omega places an equilibrium at `radius` = {eps:g}: the pursuer radius there, "
-                f"R e^(k1 (radius - kappa)) = {pursuer_radius:.6g}, must exceed the radius; "
-                "choose a smaller radius, a larger R or a smaller kappa."
-            )
+        pursuer_radius = _pursuer_radius_at(as_model(params), eps, kappa)
     omega = k / (eps * (pursuer_radius**2 - eps**2))
-    params = HerdingParams(k, omega, R, probe.k1)
+    params = HerdingParams(k, omega, R, params.k1)
     found = equilibria(params, kappa)
     if not found:  # pragma: no cover - the construction guarantees a root at ε
         raise ValueError(f"no equilibrium found at `radius` = {eps:g}; this is a bug, please report it.")
@@ -181,7 +251,8 @@ def design_omega(params: HerdingParams, radius: float, *, kappa: float | None = 
         "Followers do not converge to this equilibrium (their Jacobian J2 is "
         f"{st.follower_kind}: cos^2(psi*) >= 1/3); only a single evader is herded to it."
     )
-    return Design(params, kappa, eps, omega, eq, st, eq.pursuer_radius * omega, flock_stable, note)
+    out_params = given.with_(omega=omega) if isinstance(given, Model) else params
+    return Design(out_params, kappa, eps, omega, eq, st, eq.pursuer_radius * omega, flock_stable, note)
 
 
 # --------------------------------------------------------------------------- rate design (circle law)
@@ -252,21 +323,25 @@ class RateDesign:
 
 
 @refuse_overflow
-def design_circle_rate(params: HerdingParams, radius: float, rate: float) -> RateDesign:
+def design_circle_rate(params: Params, radius: float, rate: float) -> RateDesign:
     """Circle law: R and ω giving the stable equilibrium at ``radius`` with convergence ``rate``.
 
     ``params`` gives k and must be the circle law (k1 = 0); its R and ω are what is
     designed. Solves circle_rate(R) = ρ for R (both branches, :func:`scipy.optimize.brentq`),
     then ω = k/(ε(R² − ε²)) (the paper's remark after Theorem 23 on controlling radius
-    and rate independently).
+    and rate independently). Paper-only: the rate formula is the paper's closed form
+    for k/d² (eq. ``special_eigen_value``), so any other model is refused; a Model that
+    is the paper's is accepted (the result is the paper's HerdingParams).
 
     Raises
     ------
     ValueError
-        When ``rate`` exceeds the maximum achievable at ``radius``.
+        When ``rate`` exceeds the maximum achievable at ``radius``, or for a model that is not the paper's.
     """
-    if not isinstance(params, HerdingParams):
-        raise TypeError(f"`params` must be a HerdingParams, got {type(params).__name__}.")
+    if isinstance(params, Model) and not params.is_paper:
+        raise ValueError("the rate design is the paper's closed form for the circle law with k/d^2 and no speed limit or "
+                         f"repulsion, which this model ({params.describe()}) is not; design omega with design_omega.")
+    params = _check_params(params, "the rate design (design_circle_rate)")
     if not params.is_circle_law:
         raise ValueError(f"the rate design is for the circle law: give k1 = 0 (got k1 = {params.k1:g}).")
     k, eps, rho = params.k, _positive("radius", radius), _positive("rate", rate)
@@ -372,18 +447,20 @@ class OmegaLimitTable:
 
     Attributes
     ----------
-    params : HerdingParams
-        The law at the first ω (only k, R, k1 matter).
+    params : HerdingParams or Model
+        The law at the first ω (only k, R, k1 matter for the paper's).
     kappa : float or None
     omegas, radius, pursuer_radius, psi : ndarray
         One entry per ω; NaN where the law has no equilibrium (circle law, small ω).
     asymptote : ndarray
-        The leading-order prediction r* ≈ k e^{2 k1 κ} / (ω R²) as ω → ∞.
+        The leading-order prediction r* ≈ s(ρ0)/Ω(ρ0), ρ0 = R e^{−k1 κ}, as ω → ∞
+        (k e^{2 k1 κ} / (ω R²) for the paper's law; with a speed limit Ω → v/ρ0 and r*
+        does not go to 0).
     kinds : tuple of str
         Stability kind of each equilibrium for the farthest evader (``""`` if none).
     """
 
-    params: HerdingParams
+    params: Params
     kappa: float | None
     omegas: np.ndarray
     radius: np.ndarray
@@ -407,27 +484,31 @@ class OmegaLimitTable:
 
 
 @refuse_overflow
-def omega_limit_table(params: HerdingParams, kappa: float | None = None, omegas: ArrayLike | None = None) -> OmegaLimitTable:
+def omega_limit_table(params: Params, kappa: float | None = None, omegas: ArrayLike | None = None) -> OmegaLimitTable:
     """Track the smallest (herding) equilibrium as ω grows: r* → 0, R* → R e^{−k1 κ}, ψ* → π/2.
+
+    For any model h(r) = s(d) − Ω r with d → ρ0 = R e^{−k1 κ} as r → 0, so the smallest
+    root behaves as r* ≈ s(ρ0)/Ω(ρ0) (the ``asymptote``); without a speed limit Ω = ω → ∞
+    and r* → 0.
 
     Parameters
     ----------
-    params : HerdingParams
-        k, R, k1 are used; its ω is the default first entry.
+    params : HerdingParams or Model
+        Its numbers other than ω are used; its ω is the default first entry.
     kappa : float, optional
         κ for the spiral law (default :data:`herdkit.params.DEFAULT_KAPPA`).
     omegas : array_like, optional
         Positive angular velocities; default ``params.omega * 2**arange(12)``.
     """
-    if not isinstance(params, HerdingParams):
-        raise TypeError(f"`params` must be a HerdingParams, got {type(params).__name__}.")
-    kappa = _check_kappa(params, kappa)
+    model = as_model(params)
+    kappa = _check_kappa(model, kappa)
     ws = params.omega * 2.0 ** np.arange(12) if omegas is None else np.asarray(omegas, dtype=float).ravel()
     if ws.size == 0 or not np.all(np.isfinite(ws)) or np.any(ws <= 0.0):
         raise ValueError("`omegas` must be a non-empty array of positive finite angular velocities.")
     r, Rs, psi, kinds = [], [], [], []
     for w in ws:
-        p = HerdingParams(params.k, float(w), params.R, params.k1)
+        p = HerdingParams(params.k, float(w), params.R, params.k1) if isinstance(params, HerdingParams) else \
+            model.with_(omega=float(w))
         eqs = equilibria(p, kappa)
         if eqs:
             e = eqs[0]
@@ -440,6 +521,12 @@ def omega_limit_table(params: HerdingParams, kappa: float | None = None, omegas:
             Rs.append(np.nan)
             psi.append(np.nan)
             kinds.append("")
-    shift = 0.0 if params.is_circle_law else 2.0 * params.k1 * kappa
-    asym = params.k * math.exp(shift) / (ws * params.R**2)
+    if model.is_paper:
+        shift = 0.0 if params.is_circle_law else 2.0 * params.k1 * kappa
+        asym = model.k * math.exp(shift) / (ws * params.R**2)
+    else:
+        rho0 = model.R * math.exp(-model.k1 * (0.0 if kappa is None else kappa))
+        with np.errstate(all="ignore"):
+            s0 = float(model.evader.speed(rho0))
+        asym = s0 / np.minimum(ws, model.pursuer.limit / rho0)
     return OmegaLimitTable(params, kappa, ws, np.array(r), np.array(Rs), np.array(psi), asym, tuple(kinds))

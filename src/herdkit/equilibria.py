@@ -663,6 +663,8 @@ def _candidate_double_roots(problem: _isolate.Problem, iso: _isolate.Isolation) 
             continue
         i = int(np.nanargmin(hs))
         x = float(xs[i])
+        if problem.log_rho(x) > 700.0:
+            continue
         scale = problem.rate(problem.rho(x)) * x
         near_simple = any(abs(x - r) <= 1e-6 * x for r in iso.roots)
         if hs[i] <= 1e-9 * scale and not near_simple:
