@@ -116,10 +116,12 @@ def test_cli_overflow_and_memory_are_refused(capsys):
     assert code == 2 and one_sentence(err) and "double precision" in err
     code, out, err, _ = cli(capsys, "equilibrium", "--k1", "1e300")
     assert code == 2 and one_sentence(err)
-    # the reference path has a memory guard now, checked before the flock is drawn
+    # the reference path has a size and memory guard now, checked before the flock is drawn
     code, out, err, seconds = cli(capsys, "simulate", "--random", "100000000", "--t-final", "1")
+    assert code == 2 and one_sentence(err) and "more than the reference path takes" in err and "simulate_flock" in err
+    code, out, err, seconds2 = cli(capsys, "simulate", "--random", "20000", "--samples", "100000", "--t-final", "1")
     assert code == 2 and one_sentence(err) and "GiB" in err and "simulate_flock" in err
-    assert seconds < 5.0
+    assert seconds < 5.0 and seconds2 < 5.0
 
 
 # ----------------------------------------------------------------------------- hangs

@@ -69,8 +69,12 @@ def reporter(progress: Progress, *, total: float, unit: str, desc: str, initial:
     if progress is True:
         from tqdm import tqdm
 
+        options = {}
+        if isinstance(total, float) and not float(total).is_integer() or unit == "t":
+            # a continuous quantity (simulated time): no unit prefixes, four digits
+            options["bar_format"] = "{desc}: {percentage:3.0f}%|{bar}| " + unit + " = {n:.4g}/{total:.4g} [{elapsed}<{remaining}]"
         bar = tqdm(total=total, initial=initial, unit=unit, unit_scale=total > 10_000, desc=desc, file=sys.stderr,
-                   mininterval=0.5, smoothing=0.1, dynamic_ncols=True, leave=False, delay=0.5)
+                   mininterval=0.5, smoothing=0.1, dynamic_ncols=True, leave=False, delay=0.5, **options)
         try:
             yield Reporter(bar=bar)
         finally:

@@ -7,6 +7,7 @@ explicit high-order method (DOP853), exact event location for collisions and esc
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -52,13 +53,25 @@ keeps fewer than four digits of the angle ωt, so the pursuer's position is nois
 _METHODS = {"DOP853": DOP853, "RK45": RK45, "RK23": RK23, "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
 
 
-def check_simulation_size(n_evaders: int, n_samples: int, name: str = "evaders") -> None:
+MAX_EVADERS = 20_000
+"""Largest flock of the reference path: every evaluation costs O(n) NumPy work on all 2n coordinates."""
+MAX_EVADERS_REPULSION = 2_000
+"""Largest flock of the reference path with repulsion, whose exact pairwise sum costs O(n²)."""
+
+
+def check_simulation_size(n_evaders: int, n_samples: int, name: str = "evaders", *, repulsion: bool = False) -> None:
     """Refuse a run whose outputs and solver state would not fit in :data:`MAX_MEMORY`.
 
     The state has 2n + 1 components (positions and the pursuer's path length); the
     outputs hold every sample of it a few times over (solver output, assembled
     trajectory, frame conversions), the solver about 20 stage vectors.
     """
+    limit = MAX_EVADERS_REPULSION if repulsion else MAX_EVADERS
+    if n_evaders > limit:
+        raise ValueError(
+            f"`{name}`: {n_evaders} evaders are more than the reference path takes ({limit}"
+            f"{', with repulsion' if repulsion else ''}); use herdkit.engine.simulate_flock for large flocks."
+        )
     need = 8.0 * (2.0 * n_evaders + 1.0) * (4.0 * n_samples + 40.0)
     if need > MAX_MEMORY:
         raise ValueError(
@@ -233,7 +246,7 @@ def simulate(
     if not isinstance(stop_on_escape, bool):
         raise TypeError(f"`stop_on_escape` must be True or False, got {type(stop_on_escape).__name__}.")
     n = flock.shape[0]
-    check_simulation_size(n, samples.size)
+    check_simulation_size(n, samples.size, repulsion=model.repulsion is not None)
     leader = leader_of(flock)
     kappa = kappa_of(flock)
     check_spiral_length(params, "evaders", kappa)
@@ -434,10 +447,12 @@ def simulate(
 
 _WARMUP_STEPS = 500
 _PROJECT_EVERY = 100
+_PROJECT_SECONDS = 2.0
 _PROJECT_MARGIN = 20.0
-"""After 500 steps, every 100 steps: a run whose remaining steps at the recent mean step size exceed
-20 times the remaining budget stops at once (status MAX_STEPS, with the estimate) instead of
-spending the whole budget; steps would have to grow twentyfold on average for it to finish."""
+"""After 500 steps, every 100 steps (or every 2 s of steps, for costly ones): a run whose remaining
+steps at the recent mean step size exceed 20 times the remaining budget stops at once (status
+MAX_STEPS, with the estimate) instead of spending the whole budget; steps would have to grow
+twentyfold on average for it to finish."""
 
 
 class _Segment:
@@ -494,20 +509,20 @@ def _integrate(solver_cls, fun, t0, y0, t_bound, grid, events, directions, *, rt
     g = [e(t0, y0) for e in events]
     i_out = 0
     t_reported = t0
-    t_window = t0
+    t_window, step_window, clock_window = t0, 0, time.monotonic()
     while True:
         if steps >= steps_left:
             return done("budget", float(solver.t))
-        if steps >= _WARMUP_STEPS and steps % _PROJECT_EVERY == 0:
+        in_window = steps - step_window
+        if in_window >= _PROJECT_EVERY or (in_window >= 10 and time.monotonic() - clock_window > _PROJECT_SECONDS):
             # Far beyond the budget at the recent step size: stop now rather than spend it all.
-            recent = (float(solver.t) - t_window) / _PROJECT_EVERY
-            t_window = float(solver.t)
-            if recent > 0.0:
-                projected = (t_bound - float(solver.t)) / recent
-                if projected > _PROJECT_MARGIN * (steps_left - steps):
-                    return done("budget", float(solver.t), projected=projected)
-        elif steps % _PROJECT_EVERY == 0:
-            t_window = float(solver.t)
+            recent = (float(solver.t) - t_window) / in_window
+            if steps >= _WARMUP_STEPS or time.monotonic() - clock_window > _PROJECT_SECONDS:
+                if recent > 0.0:
+                    projected = (t_bound - float(solver.t)) / recent
+                    if projected > _PROJECT_MARGIN * (steps_left - steps):
+                        return done("budget", float(solver.t), projected=projected)
+            t_window, step_window, clock_window = float(solver.t), steps, time.monotonic()
         msg = solver.step()
         steps += 1
         if solver.status == "failed":

@@ -7,8 +7,10 @@ import json
 import math
 import re
 import sys
+from pathlib import Path
 from typing import Any, NoReturn
 
+from ..model import FEEDBACKS, LAWS, Exponential, InversePower, Model, Pursuer, Repulsion, Saturated, load_model
 from ..params import DEFAULT_KAPPA, PAPER_EXAMPLE, HerdingParams
 
 __all__ = [
@@ -23,6 +25,9 @@ __all__ = [
     "given",
     "kappa_from_args",
     "params_from_args",
+    "model_from_args",
+    "law_from_args",
+    "triple",
     "emit_json",
     "merge_negative_pairs",
     "point",
@@ -136,6 +141,23 @@ def add_law_arguments(parser: argparse.ArgumentParser, *, omega: bool = True) ->
     g.add_argument("--R", type=positive_real, default=d["R"], help=f"initial pursuer radius R > 0 (default {d['R']:g})")
     g.add_argument("--k1", type=nonnegative_real, default=d["k1"],
                    help=f"spiral feedback gain k1 >= 0; 0 is the circle law (default {d['k1']:g}, the spiral law)")
+    m = parser.add_argument_group("model (defaults: the paper's: speed k/d^2, feedback from the initially farthest evader)")
+    m.add_argument("--evader-law", choices=tuple(l for l in LAWS if l != "custom"), default="inverse-power",
+                   help="evader speed s(d): inverse-power k/d^p, exponential k exp(-d/length), saturated "
+                        "v_max tanh(k/(v_max d^p)) (default inverse-power)")
+    m.add_argument("--p", type=positive_real, default=None, help="exponent p of inverse-power and saturated (default 2)")
+    m.add_argument("--length", type=positive_real, default=None, help="decay length of exponential (default 1)")
+    m.add_argument("--v-max", type=positive_real, default=None, help="top speed of saturated (default 1)")
+    m.add_argument("--feedback", choices=tuple(FEEDBACKS), default="initial-farthest",
+                   help="the pursuer's radius follows the evader farthest at t = 0 (the paper) or the one farthest now "
+                        "(default initial-farthest)")
+    m.add_argument("--speed-limit", type=positive_real, default=None, metavar="V",
+                   help="the pursuer's top speed; while it binds the pursuer circles slower (default none)")
+    m.add_argument("--repulsion", type=triple, default=None, metavar="K_E,Q,CUTOFF",
+                   help="evaders repel each other with speed k_e (1/d^q - 1/cutoff^q) within cutoff (default none)")
+    m.add_argument("--model", type=Path, default=None, metavar="FILE.toml",
+                   help="the model from a TOML file ([evader], [pursuer], [repulsion]; a custom law as "
+                        "law = \"custom\", function = \"module:function\", params = [...]); replaces the options above")
 
 
 def add_kappa_argument(parser: argparse.ArgumentParser, help: str) -> None:
@@ -149,8 +171,72 @@ def kappa_from_args(args: argparse.Namespace) -> float:
 
 
 def params_from_args(args: argparse.Namespace) -> HerdingParams:
+    """The paper's parameters from the law options (see :func:`model_from_args` for any model)."""
     omega = getattr(args, "omega", PAPER_EXAMPLE["omega"])
     return HerdingParams(k=args.k, omega=omega, R=args.R, k1=args.k1)
+
+
+_MODEL_OPTIONS = ("--k", "--omega", "--R", "--k1", "--evader-law", "--p", "--length", "--v-max", "--feedback",
+                  "--speed-limit", "--repulsion")
+
+
+def law_from_args(args: argparse.Namespace, *, any_model: bool = True) -> HerdingParams | Model:
+    """:func:`model_from_args`, as the paper's HerdingParams when it is the paper's model.
+
+    ``any_model=False``: the command's analysis takes the paper's model only; another
+    model is refused in one sentence naming the option that asked for it.
+    """
+    model = model_from_args(args)
+    if model.is_paper:
+        return model.params
+    if not any_model:
+        asked = next((o for o in _MODEL_OPTIONS[4:] + ("--model",) if given(args, o)), "--model")
+        raise ValueError(
+            f"`herdkit {args.command}` computes the paper's model only (speed k/d^2, feedback from the initially "
+            f"farthest evader, no speed limit or repulsion); drop `{asked}` or use herdkit simulate."
+        )
+    return model
+
+
+def model_from_args(args: argparse.Namespace) -> Model:
+    """The model the options describe: --model FILE, or the law options (the paper's model by default).
+
+    Returns the paper's model exactly when nothing but --k --omega --R --k1 was given, so
+    the paper's closed forms and fast paths apply.
+    """
+    if args.model is not None:
+        clash = [o for o in _MODEL_OPTIONS if given(args, o)]
+        if clash:
+            raise ValueError(f"`--model` gives the whole model; drop `{clash[0]}` (or drop --model).")
+        return load_model(args.model)
+    law = args.evader_law
+    takes = {"inverse-power": ("--p",), "exponential": ("--length",), "saturated": ("--p", "--v-max")}[law]
+    for option, value in (("--p", args.p), ("--length", args.length), ("--v-max", args.v_max)):
+        if value is not None and option not in takes:
+            raise ValueError(f"`{option}` does not apply to --evader-law {law}; it takes {', '.join(takes)}.")
+    p = 2.0 if args.p is None else args.p
+    if law == "inverse-power":
+        evader = InversePower(k=args.k, p=p)
+    elif law == "exponential":
+        evader = Exponential(k=args.k, length=1.0 if args.length is None else args.length)
+    else:
+        evader = Saturated(k=args.k, p=p, v_max=1.0 if args.v_max is None else args.v_max)
+    omega = getattr(args, "omega", PAPER_EXAMPLE["omega"])
+    pursuer = Pursuer(R=args.R, omega=omega, k1=args.k1, feedback=args.feedback, speed_limit=args.speed_limit)
+    repulsion = None if args.repulsion is None else Repulsion(*args.repulsion)
+    return Model(evader, pursuer, repulsion)
+
+
+def triple(text: str) -> tuple[float, float, float]:
+    """``K_E,Q,CUTOFF``: three positive finite numbers."""
+    parts = text.split(",")
+    try:
+        vals = tuple(real(x) for x in parts)
+    except argparse.ArgumentTypeError:
+        vals = ()
+    if len(vals) != 3 or not all(v > 0 for v in vals):
+        raise argparse.ArgumentTypeError(f"expected K_E,Q,CUTOFF with three positive numbers, got {text!r}")
+    return vals  # type: ignore[return-value]
 
 
 def given(args: argparse.Namespace, option: str) -> bool:

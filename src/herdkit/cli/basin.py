@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from .._io import check_writable, current_command
-from ._common import add_law_arguments, emit_json, integer, params_from_args, positive_real, real
+from ._common import add_law_arguments, emit_json, integer, law_from_args, positive_real, real
 
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
 
@@ -54,7 +54,7 @@ def register(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..roa.basin import basin, check_basin_arguments
 
-    params = params_from_args(args)
+    params = law_from_args(args, any_model=False)
     if args.case == "circle" and not params.is_circle_law:
         raise ValueError(f"`--case circle` is the circle law: add --k1 0 (the default k1 = {args.k1:g} is the spiral law).")
     if args.case != "follower" and (args.kappa is not None or args.psi0 is not None):

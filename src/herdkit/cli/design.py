@@ -10,7 +10,7 @@ import numpy as np
 from ..design import design_circle_rate, design_omega, simulated_pursuer_speed
 from ..params import kappa_of
 from ..simulate import DEFAULT_MAX_STEPS
-from ._common import add_kappa_argument, add_law_arguments, emit_json, given, kappa_from_args, params_from_args, point, positive_int, positive_real
+from ._common import add_kappa_argument, add_law_arguments, emit_json, given, kappa_from_args, law_from_args, point, positive_int, positive_real
 
 
 def register(sub) -> None:
@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     if args.omega is not None:
         raise ValueError("`--omega` is what herdkit design computes; drop it.")
     del args.omega
-    params = params_from_args(args)
+    params = law_from_args(args, any_model=False)
     if args.evader and args.kappa is not None:
         raise ValueError("`--kappa` is the flock's own with --evader; give one of them.")
     kappa = kappa_of(np.array(args.evader, dtype=float)) if args.evader else kappa_from_args(args)

@@ -7,7 +7,7 @@ import sys
 
 from ..params import DEFAULT_KAPPA
 from ..stability import theory_report
-from ._common import add_kappa_argument, add_law_arguments, emit_json, params_from_args
+from ._common import add_kappa_argument, add_law_arguments, emit_json, law_from_args
 
 
 def register(sub) -> None:
@@ -38,7 +38,7 @@ def _kappa(args: argparse.Namespace) -> float | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    params = params_from_args(args)
+    params = law_from_args(args, any_model=False)
     kappa = _kappa(args)
     report = theory_report(params, kappa)
     if args.json:

@@ -11,7 +11,7 @@ import numpy as np
 
 from .._io import check_writable
 from ..params import DEFAULT_KAPPA
-from ._common import add_law_arguments, emit_json, params_from_args, positive_int, positive_real
+from ._common import add_law_arguments, emit_json, law_from_args, positive_int, positive_real
 
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
 
@@ -64,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     from ..roa import lyapunov as lyap
     from ..roa import manifold
 
-    params = params_from_args(args)
+    params = law_from_args(args, any_model=False)
     spiral = not params.is_circle_law
     if args.method == "grid" and args.kappa is not None:
         raise ValueError("`--method grid` takes kappa = each grid point's own radius (the brute-force S); drop `--kappa`.")

@@ -12,7 +12,7 @@ import numpy as np
 
 from .._io import check_writable
 from ..simulate import DEFAULT_MAX_STEPS, DEFAULT_SAMPLES, check_simulation_size, simulate
-from ._common import add_law_arguments, emit_json, params_from_args, point, positive_int, positive_real
+from ._common import add_law_arguments, emit_json, law_from_args, point, positive_int, positive_real
 
 # The paper's Fig 10: two evaders under the spiral law.
 PAPER_FLOCK = [(0.7071, 0.7071), (-0.3535, 0.3535)]
@@ -108,7 +108,7 @@ def flock_from_args(args: argparse.Namespace) -> np.ndarray:
 
 
 def run(args: argparse.Namespace) -> int:
-    params = params_from_args(args)
+    params = law_from_args(args)
     if args.radius is not None and args.random is None:
         raise ValueError("`--radius` only applies with `--random N`; drop it or add --random.")
     if args.seed is not None and args.random is None:
@@ -118,9 +118,10 @@ def run(args: argparse.Namespace) -> int:
     if args.seed is not None and args.seed < 0:
         raise ValueError(f"`--seed` must be zero or positive, got {args.seed}.")
     if args.random is not None:  # before drawing the flock: its size alone may not fit
-        check_simulation_size(args.random, args.samples, name="random")
+        check_simulation_size(args.random, args.samples, name="random",
+                              repulsion=getattr(params, "repulsion", None) is not None)
     flock = flock_from_args(args)
-    check_simulation_size(len(flock), args.samples)
+    check_simulation_size(len(flock), args.samples, repulsion=getattr(params, "repulsion", None) is not None)
     if args.out is not None:
         check_writable(args.out, argument="--out", suffixes=(".npz",))
     if args.plot is not None:
@@ -167,9 +168,12 @@ def run(args: argparse.Namespace) -> int:
 
 def _print_human(traj, args) -> None:
     p = traj.params
-    law = "circle law (k1 = 0)" if p.is_circle_law else f"spiral law (k1 = {p.k1:g})"
     w = sys.stdout.write
-    w(f"herdkit simulate: {law}, k = {p.k:g}, omega = {p.omega:g}, R = {p.R:g}\n")
+    if traj.model.is_paper:
+        law = "circle law (k1 = 0)" if p.is_circle_law else f"spiral law (k1 = {p.k1:g})"
+        w(f"herdkit simulate: {law}, k = {p.k:g}, omega = {p.omega:g}, R = {p.R:g}\n")
+    else:
+        w(f"herdkit simulate: {traj.model.describe()}\n")
     w(f"  {traj.n_evaders} evader(s); leader = evader {traj.leader}, kappa = {traj.kappa:.6g}\n")
     w(f"  status: {traj.status.value} - {traj.message}\n")
     w(f"  t_end = {traj.t[-1]:g}; final pursuer radius = {traj.final_pursuer_radius:.6g}\n")

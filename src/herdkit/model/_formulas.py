@@ -99,7 +99,7 @@ def radial_rate(u, v, rp, f):
     ṙ = (u u̇ + v v̇)/r and the frame's rotation has no radial part, so
     ṙ = f (u (u − r_p) + v²) / r, whatever the frame's rate.
     """
-    r = np.sqrt(u * u + v * v)
+    r = np.hypot(u, v)  # not sqrt(u² + v²), which underflows to 0 for radii below 1e-154
     return f * (u * (u - rp) + v * v) / r
 
 

@@ -291,7 +291,7 @@ def _compile_custom(func: Callable, params: tuple, spec: Any) -> dict:
     if bad.any():
         d = float(_PROBE_DISTANCES[np.flatnonzero(bad)[0]])
         raise ValueError(
-            f"`function` {where!r} returns the speed {values[bad][0]!r} at d = {d:g}; a speed law must give a finite "
+            f"`function` {where!r} returns the speed {float(values[bad][0])!r} at d = {d:g}; a speed law must give a finite "
             f"speed s(d) >= 0 for every d > 0."
         )
     return {"python": func, "jit": jitted, "ufunc": ufunc}

@@ -415,6 +415,8 @@ def leader_ellipse(params, kappa: float | None = None, *, equilibrium_index: int
     eq = stable[equilibrium_index]
     f = leader_field(params, kappa)
     J = numeric_jacobian(lambda x: f(x[None, :])[0], eq.uv)
+    if not np.all(np.isfinite(J)):
+        raise ValueError(at_params("the Jacobian at the equilibrium leaves double precision", params))
     # the ellipse may contain neither another equilibrium nor the pursuer's singular point
     others = [e.uv for e in every if abs(e.r - eq.r) > 1e-12 * max(1.0, eq.r)]
     exclude = np.vstack([np.reshape(others, (-1, 2)), pursuer_singular_points(params, kappa)])
