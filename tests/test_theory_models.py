@@ -518,3 +518,32 @@ def test_omega_limit_table_for_any_model():
     rho0 = 2.0 * math.exp(-1.0)
     np.testing.assert_allclose(t.asymptote, math.exp(-rho0 / 0.5) / t.omegas, rtol=1e-14)
     assert abs(t.radius[-1] / t.asymptote[-1] - 1) < 1e-3
+
+
+def test_an_undecided_tangency_is_reported_as_a_possible_double_root(monkeypatch):
+    """At omega_c (the tangency above) with a coarse width limit the pieces around r_c stay undecided: they are
+    reported, and the point where h vanishes to rounding is returned with multiplicity 2 (degenerate)."""
+    R, p = 2.0, 3.0
+    r_c = R / math.sqrt(1 + p)
+    omega_c = 1.0 / (r_c * (R * R - r_c * r_c) ** 1.5)
+    monkeypatch.setattr(_isolate, "MIN_REL_WIDTH", 1e-3)
+    model = Model(InversePower(1.0, p), Pursuer(R=R, omega=omega_c, k1=0.0))
+    rep = hk.equilibrium_report(model)
+    assert len(rep.undecided) == 1 and rep.undecided[0][0] < r_c < rep.undecided[0][1]
+    assert any("undecided" in n and "double roots" in n for n in rep.notes)
+    (e,) = rep.equilibria
+    assert e.multiplicity == 2 and abs(e.r - r_c) < 1e-6
+    assert hk.stability(model, e).kind == "degenerate"
+
+
+def test_numeric_flock_jacobian_of_a_model_in_both_frames():
+    """The model's own field differentiated as it is, in (u, v) and (r, psi): the spectrum of J1 either way."""
+    from herdkit.stability import numeric_flock_jacobian
+
+    for name in ("p=3", "speed limit", "saturated circle"):
+        model, kappa = MODELS[name]
+        e = hk.equilibria(model, kappa)[0]
+        lam = np.sort_complex(hk.stability(model, e).eigenvalues)
+        for frame, state in (("uv", [e.uv]), ("rpsi", [e.rpsi])):
+            J = numeric_flock_jacobian(model, kappa, state, frame=frame)
+            np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(J)), lam, rtol=1e-6)

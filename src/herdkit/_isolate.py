@@ -11,8 +11,9 @@ followers' equation the pursuer is fixed (R = ρ*, k1 = 0, ω = Ω*, no limit).
 **Interval isolation** (:func:`isolate`, the built-in laws, python-flint's ``arb`` ball
 arithmetic, which neither overflows nor rounds unsafely). The region [r_min, r_max] is
 bisected (at the geometric mean while hi/lo > 4, else at the midpoint; a split point
-is moved until h there is proved non-zero, so no root sits on a split point). A
-piece X = [a, b] is
+is moved to where h is proved non-zero when it can be, so that no root sits on a split
+point — where it cannot, the pieces at that point can never be accepted and end up
+undecided). A piece X = [a, b] is
 
 * dropped when ρ(r) < r on all of X (outside the domain);
 * dropped when an enclosure of h(X) excludes 0 (no root) — the enclosure is built from
@@ -22,17 +23,18 @@ piece X = [a, b] is
 * accepted as holding exactly one root, a simple one, when h(a) and h(b) have proved
   opposite signs (intermediate value theorem: at least one) and the enclosure of h'(X)
   excludes 0 (h strictly monotone on X: at most one);
-* bisected otherwise, down to a relative width of :data:`MIN_REL_WIDTH` or
-  :data:`MAX_PIECES` pieces in all, after which it is reported as *undecided*
-  (a possible double root — a tangency — or two roots closer than the width). Nothing
-  is dropped silently.
+* bisected otherwise, down to a relative width of :data:`MIN_REL_WIDTH` (or
+  :data:`MAX_DEPTH` bisections, or :data:`MAX_PIECES` pieces in all), after which it is
+  reported as *undecided* (a possible double root — a tangency — or two roots closer
+  than the width). Nothing is dropped silently.
 
 So the number of roots in [r_min, r_max] outside the undecided pieces is exactly the
 number of accepted pieces. h is continuous up to r = 0 (d(0) = ρ(0) > 0), so below
 r_min a single enclosure of h over [0, r_min] is evaluated: if it is positive there is
 no root there (proved); if not, [0, r_min] is reported undecided. Beyond r_max nothing
-is claimed; when h(r_max) > 0 on the domain a root may lie beyond (for the spiral law
-without a speed limit h → −∞, so at least one does), and the result says so.
+is claimed; when h(r_max) > 0 on the domain a root may lie beyond, and the result says
+so (for the spiral law without a speed limit h → −∞ as r → ∞, so h(r_max) > 0 with
+ρ > r beyond r_max means at least one does).
 
 h' comes from a small forward-mode dual number over ``arb`` (:class:`Dual`); the value
 enclosure of s uses that every built-in law is decreasing in d (its range over
@@ -64,6 +66,8 @@ MIN_REL_WIDTH = 1e-12
 """Pieces narrower than this (relative to their right end) are not bisected further: undecided."""
 MAX_PIECES = 20000
 """Most pieces one isolation examines; what is left then is reported undecided."""
+MAX_DEPTH = 400
+"""Most bisections from the region to a piece; deeper pieces are reported undecided."""
 SCAN_POINTS = 4000
 """Log-spaced samples of the sampled scan."""
 PRECISION = 96
@@ -476,7 +480,7 @@ def isolate(problem: Problem, r_min: float, r_max: float) -> Isolation:
                 if sa != sb:
                     accepted.append((a, b, sa))
                 continue
-            if b - a <= MIN_REL_WIDTH * b:
+            if b - a <= MIN_REL_WIDTH * b or depth >= MAX_DEPTH:
                 undecided.append((a, b))
                 continue
             m = _split(iv, a, b)
@@ -493,7 +497,8 @@ def isolate(problem: Problem, r_min: float, r_max: float) -> Isolation:
     if below == "undecided":
         notes.append(f"h is not proved positive on [0, r_min = {r_min:.3g}]: a root there is possible.")
     if merged:
-        notes.append(f"{len(merged)} piece(s) undecided at the width limit (possible double roots, tangencies): "
+        notes.append(f"{len(merged)} piece(s) undecided at the width, depth or piece limit (possible double roots, "
+                     "tangencies, or roots closer than the width): "
                      + ", ".join(f"[{x:.12g}, {y:.12g}]" for x, y in merged) + ".")
     if below == "undecided":
         merged = [(0.0, r_min), *merged]

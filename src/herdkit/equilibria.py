@@ -651,23 +651,29 @@ def _check_method(method: Any) -> str:
 
 
 def _candidate_double_roots(problem: _isolate.Problem, iso: _isolate.Isolation) -> list[float]:
-    """In each undecided piece (not the one at 0), the sampled radius of least |h| when h vanishes there to rounding."""
+    """In each undecided piece (not [0, r_min]), the radius of least |h| when h vanishes there to rounding.
+
+    Such a point is reported as an equilibrium of multiplicity 2 (a tangency, not proved:
+    the piece may also hold two roots closer than the solver's width, or none).
+    """
+    from scipy.optimize import minimize_scalar
+
     out = []
     for a, b in iso.undecided:
         if a == 0.0:
             continue
-        xs = np.linspace(a, b, 65)
-        with np.errstate(all="ignore"):
-            hs = np.array([abs(problem.h(float(x))) for x in xs])
-        if not np.any(np.isfinite(hs)):
-            continue
-        i = int(np.nanargmin(hs))
-        x = float(xs[i])
-        if problem.log_rho(x) > 700.0:
+
+        def size(x: float) -> float:
+            value = abs(problem.h(x))
+            return value if value == value else math.inf
+
+        best = minimize_scalar(size, bounds=(a, b), method="bounded", options={"xatol": 1e-15 * b})
+        x = float(best.x)
+        if problem.log_rho(x) > 700.0 or not math.isfinite(best.fun):
             continue
         scale = problem.rate(problem.rho(x)) * x
         near_simple = any(abs(x - r) <= 1e-6 * x for r in iso.roots)
-        if hs[i] <= 1e-9 * scale and not near_simple:
+        if best.fun <= 1e-9 * scale and not near_simple:
             out.append(x)
     return out
 
