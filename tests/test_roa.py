@@ -464,7 +464,7 @@ def test_bad_roa_inputs():
         lyap.leader_ellipse(hk.HerdingParams(k=1.0, omega=0.1, R=2.0, k1=0.0))
     with pytest.raises(ValueError, match="`kappa` must be positive"):
         lyap.leader_ellipse(SPIRAL, -1.0)
-    with pytest.raises(TypeError, match="`ellipse` must be a LyapunovEllipse or a HerdingParams"):
+    with pytest.raises(TypeError, match="`ellipse` must be a LyapunovEllipse, a HerdingParams or a Model"):
         lyap.pi_roa_radius("ellipse")
     with pytest.raises(ValueError, match="must exceed 1"):
         lyap.kappa_upper_bound(hk.HerdingParams(k=1.0, omega=2.0, R=0.5, k1=1.0))

@@ -101,7 +101,12 @@ def tolerances(rtol: Any, atol: Any) -> tuple[float, float]:
 def params_text(params: Any) -> str:
     """``"`k` = 1, `omega` = 2, `R` = 2, `k1` = 1"``: the parameters as a message names them (the command
     line turns each name into its option)."""
-    return ", ".join(f"`{k}` = {v:g}" for k, v in params.to_dict().items())
+    if hasattr(params, "evader") and hasattr(params, "pursuer"):  # a Model: its numeric parameters, by option name
+        items = {**{k: v for k, v in params.evader.to_dict().items() if isinstance(v, (int, float))},
+                 **{k: v for k, v in params.pursuer.to_dict().items() if isinstance(v, (int, float))}}
+    else:
+        items = params.to_dict()
+    return ", ".join(f"`{k}` = {v:g}" for k, v in items.items())
 
 
 def at_params(message: str, params: Any) -> str:
@@ -147,7 +152,7 @@ def refuse_overflow(func: F) -> F:
             what = {OverflowError: "overflows", ZeroDivisionError: "divides by zero"}.get(type(exc), "leaves the double range")
             raise ValueError(
                 f"the computation {what} in double precision{_arguments_text(signature, args, kwargs)}; choose less "
-                f"extreme values (the model depends only on k/(omega R^3), k1 R and kappa/R)."
+                f"extreme values (in units of R and 1/omega the model's numbers should stay well within 1e-100..1e100)."
             ) from None
 
     return wrapper  # type: ignore[return-value]

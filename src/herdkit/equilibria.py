@@ -80,7 +80,7 @@ from scipy.optimize import brentq
 
 from . import _isolate
 from ._validate import at_params, positive, refuse_overflow
-from .model import CustomLaw, InversePower, Model, as_model
+from .model import InversePower, Model, as_model
 from .params import DEFAULT_KAPPA, HerdingParams, check_spiral_length
 
 Params = HerdingParams | Model

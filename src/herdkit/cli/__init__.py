@@ -96,6 +96,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"herdkit {args.command}: interrupted.", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader of stdout went away (``herdkit ... | head``): stop quietly
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except MemoryError:
         print(f"herdkit {args.command}: error: the computation ran out of memory; ask for a smaller problem "
               f"(fewer evaders, samples or grid cells).", file=sys.stderr)

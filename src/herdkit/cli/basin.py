@@ -54,7 +54,7 @@ def register(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..roa.basin import basin, check_basin_arguments
 
-    params = law_from_args(args, any_model=False)
+    params = law_from_args(args)
     if args.case == "circle" and not params.is_circle_law:
         raise ValueError(f"`--case circle` is the circle law: add --k1 0 (the default k1 = {args.k1:g} is the spiral law).")
     if args.case != "follower" and (args.kappa is not None or args.psi0 is not None):

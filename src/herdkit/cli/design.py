@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     if args.omega is not None:
         raise ValueError("`--omega` is what herdkit design computes; drop it.")
     del args.omega
-    params = law_from_args(args, any_model=False)
+    params = law_from_args(args)
     if args.evader and args.kappa is not None:
         raise ValueError("`--kappa` is the flock's own with --evader; give one of them.")
     kappa = kappa_of(np.array(args.evader, dtype=float)) if args.evader else kappa_from_args(args)
@@ -75,8 +75,11 @@ def run(args: argparse.Namespace) -> int:
 def _print_human(design, out: dict, speed) -> None:
     w = sys.stdout.write
     p = design.params
-    law = "circle law (k1 = 0)" if p.is_circle_law else f"spiral law (k1 = {p.k1:g}, kappa = {design.kappa:g})"
-    w(f"herdkit design: {law}, k = {p.k:g}, R = {p.R:g}, radius = {design.radius:g}\n")
+    if getattr(p, "is_paper", True):
+        law = "circle law (k1 = 0)" if p.is_circle_law else f"spiral law (k1 = {p.k1:g}, kappa = {design.kappa:g})"
+        w(f"herdkit design: {law}, k = {p.k:g}, R = {p.R:g}, radius = {design.radius:g}\n")
+    else:
+        w(f"herdkit design: {p.describe()}; kappa = {design.kappa:g}, radius = {design.radius:g}\n")
     w(f"  omega = {design.omega:.10g}\n")
     w(f"  equilibrium r* = {design.equilibrium.r:.6g}, psi* = {design.equilibrium.psi:.6g}, "
       f"pursuer radius R* = {design.equilibrium.pursuer_radius:.6g}\n")

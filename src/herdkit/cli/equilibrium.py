@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..model import Model
 from ..params import DEFAULT_KAPPA
 from ..stability import theory_report
 from ._common import add_kappa_argument, add_law_arguments, emit_json, law_from_args
@@ -38,7 +39,7 @@ def _kappa(args: argparse.Namespace) -> float | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    params = law_from_args(args, any_model=False)
+    params = law_from_args(args)
     kappa = _kappa(args)
     report = theory_report(params, kappa)
     if args.json:
@@ -61,10 +62,16 @@ def _fmt_eigs(lam) -> str:
 def _print_human(report) -> None:
     p = report.params
     w = sys.stdout.write
-    law = "circle law (k1 = 0)" if p.is_circle_law else f"spiral law (k1 = {p.k1:g})"
     kappa = "" if report.kappa is None else f", kappa = {report.kappa:g}"
-    w(f"herdkit equilibrium: {law}, k = {p.k:g}, omega = {p.omega:g}, R = {p.R:g}{kappa}\n")
-    w("conditions (reported, not enforced):\n")
+    if isinstance(p, Model):  # a model other than the paper's: its own description; the paper's conditions do not apply
+        w(f"herdkit equilibrium: {p.describe()}{kappa}\n")
+        counting = getattr(report, "counting", "")
+        if counting:
+            w(f"  equilibria found by {counting} root isolation in {getattr(report, 'region', '')}\n")
+    else:
+        law = "circle law (k1 = 0)" if p.is_circle_law else f"spiral law (k1 = {p.k1:g})"
+        w(f"herdkit equilibrium: {law}, k = {p.k:g}, omega = {p.omega:g}, R = {p.R:g}{kappa}\n")
+        w("conditions (reported, not enforced):\n")
     for c in report.conditions.values():
         if not c.applies:
             continue

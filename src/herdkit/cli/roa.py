@@ -64,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     from ..roa import lyapunov as lyap
     from ..roa import manifold
 
-    params = law_from_args(args, any_model=False)
+    params = law_from_args(args)
     spiral = not params.is_circle_law
     if args.method == "grid" and args.kappa is not None:
         raise ValueError("`--method grid` takes kappa = each grid point's own radius (the brute-force S); drop `--kappa`.")

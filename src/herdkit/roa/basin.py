@@ -35,6 +35,7 @@ from .._io import load_npz_with_sidecar, save_npz_with_sidecar
 from .._progress import Progress, check_progress, reporter
 from .._validate import MAX_MEMORY, integer, positive, tolerances
 from .._validate import real as _finite
+from ..model import Model, as_model
 from ..params import (
     DEFAULT_KAPPA,
     HerdingParams,
@@ -100,7 +101,7 @@ class BasinResult:
     Attributes
     ----------
     case : str
-    params : HerdingParams
+    params : HerdingParams or herdkit.model.Model
     kappa, psi0 : float or None
         The leader's start (follower case); None otherwise.
     extent : (xmin, xmax, ymin, ymax)
@@ -129,7 +130,7 @@ class BasinResult:
     """
 
     case: str
-    params: HerdingParams
+    params: HerdingParams | Model
     kappa: float | None
     psi0: float | None
     extent: tuple[float, float, float, float]
@@ -197,7 +198,8 @@ class BasinResult:
     def summary(self) -> dict[str, Any]:
         return {
             "case": self.case,
-            "params": self.params.to_dict(),
+            "params": self.params.to_dict() if isinstance(self.params, HerdingParams) else None,
+            "model": as_model(self.params).to_dict(),
             "kappa": self.kappa,
             "psi0": self.psi0,
             "grid": self.grid,
@@ -243,7 +245,8 @@ class BasinResult:
         label = None if label is None or int(label) < 0 else int(label)
         return cls(
             case=meta["case"],
-            params=HerdingParams.from_dict(meta["params"]),
+            params=(HerdingParams.from_dict(meta["params"]) if meta.get("params")
+                    else _paper_or_model(Model.from_dict(meta["model"]))),
             kappa=meta["kappa"],
             psi0=meta["psi0"],
             extent=tuple(meta["extent"]),
@@ -281,46 +284,30 @@ def _jsonable(obj: Any) -> Any:
     return obj
 
 
-def _circle_targets(params: HerdingParams, rp: float) -> list[tuple[float, float]]:
-    """Equilibria of one evader with the pursuer fixed at radius rp: positive roots
-    r < rp of r³ − rp² r + k/ω = 0 and ψ = arccos(r/rp). Used only when
-    :mod:`herdkit.equilibria` is unavailable; kept private (brentq on the cubic)."""
-    from scipy.optimize import brentq
-
-    c = params.k / params.omega
-    g = lambda r: r**3 - rp * rp * r + c  # noqa: E731
-    r_min = rp / math.sqrt(3.0)  # minimum of g on r > 0
-    out = []
-    if g(r_min) < 0:
-        out.append(brentq(g, 0.0, r_min, xtol=1e-15, rtol=4e-16))
-        out.append(brentq(g, r_min, rp, xtol=1e-15, rtol=4e-16))
-    return [(r * (r / rp), r * math.sqrt(max(0.0, 1 - (r / rp) ** 2))) for r in out]
+def _paper_or_model(model: Model):
+    """The paper's HerdingParams for the paper's model (as 0.1.0 stored it), else the Model."""
+    return model.params if model.is_paper else model
 
 
-def _targets_circle(params: HerdingParams) -> list:
-    try:
-        from ..equilibria import equilibria
-    except ImportError:  # pragma: no cover - the theory module is part of the package
-        return _circle_targets(params, params.R)
+def _targets_circle(params) -> list:
+    from ..equilibria import equilibria
+
     return list(equilibria(params))
 
 
-def _targets_follower(params: HerdingParams, kappa: float, table) -> tuple[list, int]:
+def _targets_follower(params, kappa: float, table) -> tuple[list, int]:
     """Follower equilibria with the leader at the equilibrium the table settled at,
     and the index of the common one (the leader's own radius)."""
+    from ..equilibria import Equilibrium, equilibria, follower_equilibria
+
     r_leader = math.hypot(table.equilibrium.u, table.equilibrium.v)
-    try:
-        from ..equilibria import Equilibrium, equilibria, follower_equilibria
-    except ImportError:  # pragma: no cover
-        guesses = _circle_targets(params, table.pursuer_radius_star)
+    leaders = equilibria(params, kappa)
+    near = min(leaders, key=lambda e: abs(e.r - r_leader)) if leaders else None
+    if near is not None and abs(near.r - r_leader) <= 1e-6 * max(1.0, r_leader):
+        guesses = follower_equilibria(params, leader=near)
     else:
-        leaders = equilibria(params, kappa)
-        near = min(leaders, key=lambda e: abs(e.r - r_leader)) if leaders else None
-        if near is not None and abs(near.r - r_leader) <= 1e-6 * max(1.0, r_leader):
-            guesses = follower_equilibria(params, leader=near)
-        else:
-            leader_eq = Equilibrium.from_radius(r_leader, table.pursuer_radius_star)
-            guesses = follower_equilibria(params, leader=leader_eq)
+        leader_eq = Equilibrium.from_radius(r_leader, table.pursuer_radius_star)
+        guesses = follower_equilibria(params, leader=leader_eq)
     return list(guesses), r_leader
 
 
@@ -332,8 +319,7 @@ def check_basin_arguments(params, case, *, kappa, psi0, grid, extent, t_final, r
     (κ defaults to :data:`herdkit.params.DEFAULT_KAPPA` in the follower case);
     raises TypeError/ValueError with one sentence naming the argument.
     """
-    if not isinstance(params, HerdingParams):
-        raise TypeError(f"`params` must be a HerdingParams, got {type(params).__name__}.")
+    as_model(params)  # a HerdingParams (the paper's model) or any Model; TypeError otherwise
     if case not in CASES:
         raise ValueError(f"`case` must be one of {', '.join(CASES)}, got {case!r}.")
     if case == "circle" and not params.is_circle_law:
@@ -453,8 +439,10 @@ def basin(
 
     Parameters
     ----------
-    params : HerdingParams, optional
-        Default ``HerdingParams()``, the paper's worked example (spiral law).
+    params : HerdingParams or herdkit.model.Model, optional
+        Default ``HerdingParams()``, the paper's worked example (spiral law). Any
+        model: another evader law, a speed limit; a model that couples evaders (the
+        farthest-now feedback under the spiral law, repulsion) has no follower case.
     case : {"follower", "farthest", "circle"}
         See the module docstring. ``circle`` needs the circle law (``k1=0``).
     kappa, psi0 : float
@@ -585,9 +573,13 @@ def plot_basin(result: BasinResult, ax=None, *, title: str | None = None):
     ax.plot([0.0], [0.0], "+", color="k", ms=8)
     ax.set_xlabel("u")
     ax.set_ylabel("v")
-    law = "circle law" if p.is_circle_law else f"k1={p.k1:g}"
     lead = f", kappa={result.kappa:g}, psi0={result.psi0:g}" if result.case == "follower" else ""
-    ax.set_title(title or f"{result.case} basin: k={p.k:g}, omega={p.omega:g}, R={p.R:g}, {law}{lead}")
+    if isinstance(p, HerdingParams):
+        law = "circle law" if p.is_circle_law else f"k1={p.k1:g}"
+        default_title = f"{result.case} basin: k={p.k:g}, omega={p.omega:g}, R={p.R:g}, {law}{lead}"
+    else:
+        default_title = f"{result.case} basin{lead}\n{p.describe()}"
+    ax.set_title(title or default_title, fontsize="small" if not isinstance(p, HerdingParams) else None)
     h2, _ = ax.get_legend_handles_labels()
     ax.legend(handles=handles + h2, loc="upper left", fontsize="x-small")
     return fig

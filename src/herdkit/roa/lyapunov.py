@@ -446,15 +446,15 @@ def pi_roa_radius(ellipse, kappa: float | None = None) -> float:
     that is the disc of radius = distance from the target to the boundary when the
     target is inside, and empty (radius 0) when it is not.
     """
-    from ..params import HerdingParams
+    from ..model import HerdingParams, Model
 
-    if isinstance(ellipse, HerdingParams):
+    if isinstance(ellipse, (HerdingParams, Model)):
         ellipse = leader_ellipse(ellipse, kappa)
     elif kappa is not None:
         raise ValueError("`kappa` applies only when the first argument is a HerdingParams (the ellipse has its own).")
     if not isinstance(ellipse, LyapunovEllipse):
         raise TypeError(
-            f"`ellipse` must be a LyapunovEllipse or a HerdingParams, got {type(ellipse).__name__}."
+            f"`ellipse` must be a LyapunovEllipse, a HerdingParams or a Model, got {type(ellipse).__name__}."
         )
     if not ellipse.contains(np.zeros(2)):
         return 0.0

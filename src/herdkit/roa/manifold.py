@@ -179,8 +179,9 @@ def stable_manifold(
 
     Starts at saddle ± ``offset`` · v_s (v_s the unit stable eigenvector) and runs
     ẋ = −f(x) with DOP853 until the pursuer's singularity, ``max_radius`` or
-    ``max_time``. The output is resampled with the dense output so that no segment
-    is longer than ``max_segment``.
+    ``max_time`` (a solver that gives up within 10 ``singular_distance`` of the pursuer
+    has reached the singularity too). The output is resampled with the dense output so
+    that no segment is longer than ``max_segment``.
     """
     s = np.asarray(saddle, dtype=float)
     J = np.asarray(jacobian, dtype=float)
@@ -211,7 +212,10 @@ def stable_manifold(
             events=[near_pursuer, far], dense_output=True,
         )
         if sol.status == -1:
-            end = "failed"
+            # near the pursuer a stronger law (p > 2) makes the backward flow fall into the singularity
+            # in finite time, faster than the step size can follow: the solver stops just short of it
+            near = pursuer_distance(sol.y[:, -1]) < 10.0 * singular_distance
+            end = "singularity" if near else "failed"
         elif sol.status == 1:
             end = "singularity" if sol.t_events[0].size else "far"
         else:
@@ -288,12 +292,19 @@ def circle_basin_boundary(params, **options) -> ExactBasin:
 
     if not params.is_circle_law:
         raise ValueError("`params` must be the circle law (`k1` = 0); for k1 > 0 use leader_basin_boundary(params, kappa).")
+    from ..stability import stability
+
     report = equilibrium_report(params)
-    labels = {eq.label: eq for eq in report.equilibria}
-    if "r_s1" not in labels or "r_s2" not in labels:
-        raise ValueError(at_params(f"the circle law has no saddle and stable equilibrium ({report.reason.rstrip('.')})",
-                                   params))
-    return _basin_from_saddle(params, None, labels["r_s1"], labels["r_s2"], **options)
+    kinds = [stability(params, eq).kind for eq in report.equilibria]
+    saddles = [eq for eq, kd in zip(report.equilibria, kinds) if kd == "saddle"]
+    stables = [eq for eq, kd in zip(report.equilibria, kinds) if kd == "stable"]
+    if not saddles or not stables:
+        why = report.reason.rstrip(".") or "equilibria: " + ", ".join(
+            f"r = {eq.r:.6g} {kd}" for eq, kd in zip(report.equilibria, kinds))
+        raise ValueError(at_params(f"the circle law has no saddle and stable equilibrium ({why})", params))
+    saddle = saddles[0]  # the paper's r_s1, and its stable partner r_s2
+    stable = min(stables, key=lambda eq: abs(eq.r - saddle.r))
+    return _basin_from_saddle(params, None, saddle, stable, **options)
 
 
 @refuse_overflow
