@@ -1,11 +1,18 @@
-"""Shared test configuration: heavy tests run only when HERDKIT_SLOW=1."""
+"""Shared test configuration: heavy tests run only when HERDKIT_SLOW=1; test helpers import by name."""
 
 import os
+import sys
 
 import matplotlib
 import pytest
 
 matplotlib.use("Agg")
+
+# the helper modules here (_faults) import by name under any --import-mode; spawned worker processes
+# (the processes executor, Dask's LocalCluster) get this sys.path from their parent and import them too
+_TESTS = os.path.dirname(os.path.abspath(__file__))
+if _TESTS not in sys.path:
+    sys.path.insert(0, _TESTS)
 
 
 def pytest_collection_modifyitems(config, items):

@@ -4,7 +4,6 @@ named with its reason, recomputed, and the resumed result equals an uninterrupte
 from __future__ import annotations
 
 import json
-import os
 import random
 import re
 import shutil
@@ -21,7 +20,6 @@ import herdkit as hk
 from herdkit.cli import main
 from herdkit.roa import BasinResult
 from herdkit.sweep import ChunkStore, basin_job, parameter_sweep, run_basin, run_flocks, sweep_job
-from herdkit.sweep._run import TEST_HOOK_ENV
 from herdkit.sweep._store import ChunkError, chunk_checksum
 
 SPIRAL = hk.HerdingParams(k=1.0, omega=2.0, R=2.0, k1=1.0)
@@ -30,11 +28,6 @@ FIELDS = ("labels", "times", "status", "n_steps", "n_rhs")
 CLI_BASIN = ["basin", "--k", "1", "--omega", "2", "--R", "2", "--k1", "1", "--kappa", "1", "--grid", "16",
              "--extent", "-2", "2", "-2", "2", "--t-final", "40", "--tile", "8"]
 SWEEP = dict(omega="1:3:4", R=2.0, k1=1.0, kappa=1.0, chunk_size=1)  # 4 chunks of one point
-
-
-@pytest.fixture(autouse=True)
-def no_fault_hook(monkeypatch):
-    monkeypatch.delenv(TEST_HOOK_ENV, raising=False)
 
 
 def assert_same_map(a, b):
@@ -457,11 +450,10 @@ def test_two_processes_filling_one_store_never_corrupt_it(tmp_path, reference):
     """Both create the store at the same moment and compute its 16 tiles: neither fails, nothing is bad."""
     store = tmp_path / "store"
     go = tmp_path / "go"
-    env = {k: v for k, v in os.environ.items() if k != TEST_HOOK_ENV}
     procs, ready = [], []
     for n in range(2):
         ready.append(tmp_path / f"ready{n}")
-        procs.append(subprocess.Popen([sys.executable, "-c", _WORKER, str(store), str(go), str(ready[-1])], env=env,
+        procs.append(subprocess.Popen([sys.executable, "-c", _WORKER, str(store), str(go), str(ready[-1])],
                                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
     deadline = time.monotonic() + 120
     while not all(r.exists() for r in ready) and time.monotonic() < deadline:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -23,7 +22,7 @@ from herdkit.sweep import (
     parse_grid,
     run_basin,
 )
-from herdkit.sweep._run import TEST_HOOK_ENV
+from _faults import inject, interrupt_after
 
 SPIRAL = hk.HerdingParams(k=1.0, omega=2.0, R=2.0, k1=1.0)
 CIRCLE = hk.HerdingParams(k=1.0, omega=1.0, R=2.0, k1=0.0)
@@ -45,10 +44,6 @@ def snapshot(folder: Path) -> dict:
     """Every file under folder: (size, mtime_ns, bytes)."""
     return {str(p.relative_to(folder)): (p.stat().st_mtime_ns, p.read_bytes())
             for p in sorted(folder.rglob("*")) if p.is_file()}
-
-
-def hook(monkeypatch, **spec):
-    monkeypatch.setenv(TEST_HOOK_ENV, json.dumps(spec))
 
 
 # --------------------------------------------------------------------------- grid specs
@@ -121,16 +116,14 @@ def test_sweep_basin_column_is_hk_basin():
 # --------------------------------------------------------------------------- store, resume
 
 
-def test_interrupt_then_resume_computes_only_missing_tiles(tmp_path, monkeypatch):
+def test_interrupt_then_resume_computes_only_missing_tiles(tmp_path):
     store = tmp_path / "store"
     ref = run_basin(SPIRAL, "follower", grid=16, tile=4, **W1)  # 16 tiles
-    hook(monkeypatch, interrupt_after=5)
-    with pytest.raises(KeyboardInterrupt):
+    with interrupt_after(5), pytest.raises(KeyboardInterrupt):
         run_basin(SPIRAL, "follower", grid=16, tile=4, store=store, **W1)
     done = {int(p.stem[1:]) for p in (store / "chunks").glob("c*.npz")}
     assert len(done) == 5
     before = snapshot(store / "chunks")
-    monkeypatch.delenv(TEST_HOOK_ENV)
     res = run_basin(SPIRAL, "follower", grid=16, tile=4, store=store, resume=True, **W1)
     assert_same_map(res, ref)
     run = res.info["run"]
@@ -145,12 +138,10 @@ def test_interrupt_then_resume_computes_only_missing_tiles(tmp_path, monkeypatch
     assert_same_map(again, ref)
 
 
-def test_resume_with_changed_parameters_is_refused(tmp_path, monkeypatch):
+def test_resume_with_changed_parameters_is_refused(tmp_path):
     store = tmp_path / "store"
-    hook(monkeypatch, interrupt_after=2)
-    with pytest.raises(KeyboardInterrupt):
+    with interrupt_after(2), pytest.raises(KeyboardInterrupt):
         run_basin(SPIRAL, "follower", grid=12, tile=4, store=store, **W1)
-    monkeypatch.delenv(TEST_HOOK_ENV)
     before = snapshot(store)
     changed = dict(W1, kappa=1.2)
     with pytest.raises(ValueError, match=r"holds another sweep \(it differs in kappa\); resuming needs the same"):
@@ -181,12 +172,10 @@ def test_store_refuses_foreign_folders(tmp_path):
 
 
 @pytest.mark.parametrize("kind", ["serial", "processes"])
-def test_a_task_that_fails_once_is_retried(tmp_path, monkeypatch, kind):
-    hook(monkeypatch, fail_once=[1, 3], marker_dir=str(tmp_path))
-    ref_env = os.environ.pop(TEST_HOOK_ENV)
+def test_a_task_that_fails_once_is_retried(tmp_path, kind):
     ref = parameter_sweep(omega="1:3:5", R=2.0, chunk_size=1)
-    os.environ[TEST_HOOK_ENV] = ref_env
-    with make_executor(kind, workers=2 if kind == "processes" else None) as ex:
+    with inject("sweep", fail_once=[1, 3], marker_dir=tmp_path), \
+            make_executor(kind, workers=2 if kind == "processes" else None) as ex:
         res = parameter_sweep(omega="1:3:5", R=2.0, chunk_size=1, executor=ex, store=tmp_path / "s")
     retried = res.info["run"]["retried"]
     assert sorted(r["chunk"] for r in retried) == [1, 3]
@@ -196,13 +185,12 @@ def test_a_task_that_fails_once_is_retried(tmp_path, monkeypatch, kind):
     assert len(list((tmp_path / "s" / "chunks").glob("*.npz"))) == 5
 
 
-def test_a_task_that_always_fails_is_reported_not_dropped(tmp_path, monkeypatch):
-    hook(monkeypatch, fail_always=[2])
-    with pytest.raises(SweepError, match=r"1 chunk\(s\) failed after 3 attempts each, e.g. chunk 2: RuntimeError"):
+def test_a_task_that_always_fails_is_reported_not_dropped(tmp_path):
+    with inject("sweep", fail_always=[2]), pytest.raises(
+            SweepError, match=r"1 chunk\(s\) failed after 3 attempts each, e.g. chunk 2: RuntimeError: injected permanent"):
         parameter_sweep(omega="1:3:5", chunk_size=1, store=tmp_path / "s", retries=2)
     assert sorted(p.name for p in (tmp_path / "s" / "chunks").glob("*.npz")) == [
         "c000000.npz", "c000001.npz", "c000003.npz", "c000004.npz"]
-    monkeypatch.delenv(TEST_HOOK_ENV)
     res = parameter_sweep(omega="1:3:5", chunk_size=1, store=tmp_path / "s", resume=True)
     assert (res.info["run"]["computed"], res.info["run"]["reused"]) == (1, 4)
 
@@ -276,8 +264,7 @@ def test_cli_refuses_a_store_from_another_sweep(tmp_path, capsys):
 
 
 def _cli(args):
-    env = {k: v for k, v in os.environ.items() if k != TEST_HOOK_ENV}
-    return subprocess.Popen([sys.executable, "-m", "herdkit", *args], env=env, stdout=subprocess.PIPE,
+    return subprocess.Popen([sys.executable, "-m", "herdkit", *args], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
 
 
@@ -305,12 +292,11 @@ def test_cli_killed_then_resumed_equals_uninterrupted(tmp_path):
     assert json.loads(out)["rows"] == json.loads(out_full)["rows"]
 
 
-def test_cli_interrupted_says_how_to_resume(tmp_path, monkeypatch, capsys):
-    hook(monkeypatch, interrupt_after=2)
+def test_cli_interrupted_says_how_to_resume(tmp_path, capsys):
     store = tmp_path / "s"
-    assert main(["sweep", "--omega", "1:3:5", "--chunk-size", "1", "--out", str(store), "--no-progress"]) == 130
+    with interrupt_after(2):
+        assert main(["sweep", "--omega", "1:3:5", "--chunk-size", "1", "--out", str(store), "--no-progress"]) == 130
     assert "rerun the same command with --resume" in capsys.readouterr().err
-    monkeypatch.delenv(TEST_HOOK_ENV)
     assert main(["sweep", "--omega", "1:3:5", "--chunk-size", "1", "--out", str(store), "--resume", "--json",
                  "--no-progress"]) == 0
     run = json.loads(capsys.readouterr().out)["run"]
@@ -327,12 +313,12 @@ def test_parquet_table_equals_csv(tmp_path):
     assert table["kind"] == ref.columns["kind"].tolist()
 
 
-def test_a_killed_worker_process_is_survived(tmp_path, monkeypatch):
+def test_a_killed_worker_process_is_survived(tmp_path):
     """A worker process dies mid-chunk (os._exit): its chunks are retried on a fresh pool, nothing is lost."""
     ref = run_basin(SPIRAL, "follower", grid=8, tile=4, **W1)
-    hook(monkeypatch, exit_once=[3], marker_dir=str(tmp_path))
-    with make_executor("processes", workers=2) as ex:
+    with inject("basin", exit_once=[3], marker_dir=tmp_path), make_executor("processes", workers=2) as ex:
         res = run_basin(SPIRAL, "follower", grid=8, tile=4, executor=ex, store=tmp_path / "s", **W1)
+    assert (tmp_path / "exited-3").exists()  # the worker really died there
     assert_same_map(res, ref)
     retried = res.info["run"]["retried"]
     assert 3 in {r["chunk"] for r in retried} and all("BrokenProcessPool" in r["error"] for r in retried)
@@ -367,15 +353,13 @@ def test_basin_cli_helpers_give_the_one_shot_map(tmp_path):
         run_basin_from_args(args, SPIRAL, grid=12, extent=W1["extent"])
 
 
-def test_monte_carlo_flocks_resume_and_match_direct_simulation(tmp_path, monkeypatch):
+def test_monte_carlo_flocks_resume_and_match_direct_simulation(tmp_path):
     from herdkit.engine import simulate_flock
     from herdkit.sweep import random_flock, run_flocks
 
     opts = dict(radius=1.2, seed=7, t_final=60.0)
-    hook(monkeypatch, interrupt_after=2)
-    with pytest.raises(KeyboardInterrupt):
+    with interrupt_after(2), pytest.raises(KeyboardInterrupt):
         run_flocks(SPIRAL, 5, 6, store=tmp_path / "s", **opts)
-    monkeypatch.delenv(TEST_HOOK_ENV)
     ens = run_flocks(SPIRAL, 5, 6, store=tmp_path / "s", resume=True, **opts)
     assert (ens.info["run"]["computed"], ens.info["run"]["reused"]) == (3, 2)
     assert ens.final_uv.shape == (5, 6, 2) and ens.status.shape == (5, 6)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import socket
 import subprocess
 import sys
@@ -16,7 +15,7 @@ import distributed  # noqa: E402,F401  (the dask extra, part of the test extra: 
 import herdkit as hk  # noqa: E402
 from herdkit.cli import main  # noqa: E402
 from herdkit.sweep import DaskExecutor, make_executor, parameter_sweep, run_basin  # noqa: E402
-from herdkit.sweep._run import TEST_HOOK_ENV  # noqa: E402
+from _faults import inject, interrupt_after  # noqa: E402
 
 SPIRAL = hk.HerdingParams(k=1.0, omega=2.0, R=2.0, k1=1.0)
 W1 = dict(kappa=1.0, psi0=0.0, extent=(-2.0, 2.0, -2.0, 2.0), t_final=100.0)
@@ -65,11 +64,11 @@ def test_dask_worker_processes_give_the_in_process_basin():
     assert 0 < ref.fraction < 1  # a map with a boundary
 
 
-def test_worker_processes_equal_serial_and_retry(tmp_path, monkeypatch):
-    """Real worker processes (spawned, they inherit the fault hook): chunk 2 fails once and is retried."""
+def test_worker_processes_equal_serial_and_retry(tmp_path):
+    """Real worker processes (spawned; the faulty task reaches them pickled by reference to tests/_faults.py,
+    which they import through the sys.path they got from this process): chunk 2 fails once and is retried."""
     ref = parameter_sweep(omega="1:3:4", R="1.5,2", basin_grid=8, t_final=50.0, chunk_size=2)
-    monkeypatch.setenv(TEST_HOOK_ENV, json.dumps({"fail_once": [2], "marker_dir": str(tmp_path)}))
-    with make_executor("dask", workers=2) as ex:
+    with inject("sweep", fail_once=[2], marker_dir=tmp_path), make_executor("dask", workers=2) as ex:
         res = parameter_sweep(omega="1:3:4", R="1.5,2", basin_grid=8, t_final=50.0, chunk_size=2, executor=ex)
     for c in ref.columns:
         np.testing.assert_array_equal(res.columns[c], ref.columns[c], err_msg=c)
@@ -77,14 +76,12 @@ def test_worker_processes_equal_serial_and_retry(tmp_path, monkeypatch):
     assert "injected failure of chunk 2" in res.info["run"]["retried"][0]["error"]
 
 
-def test_resume_on_a_running_scheduler(threaded_cluster, tmp_path, monkeypatch):
+def test_resume_on_a_running_scheduler(threaded_cluster, tmp_path):
     """Interrupt a run on the cluster, resume through --scheduler ADDRESS: only missing tiles, same map."""
     store = tmp_path / "s"
     ref = run_basin(SPIRAL, "follower", grid=12, tile=4, **W1)
-    monkeypatch.setenv(TEST_HOOK_ENV, json.dumps({"interrupt_after": 4}))
-    with pytest.raises(KeyboardInterrupt):
+    with interrupt_after(4), pytest.raises(KeyboardInterrupt):
         run_basin(SPIRAL, "follower", grid=12, tile=4, executor=threaded_cluster, store=store, **W1)
-    monkeypatch.delenv(TEST_HOOK_ENV)
     assert len(list((store / "chunks").glob("*.npz"))) == 4
     address = threaded_cluster.client.scheduler.address
     with make_executor(scheduler=address, connect_timeout=30.0) as ex:
@@ -126,11 +123,10 @@ def test_cli_unreachable_scheduler_is_one_sentence_exit_2(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_killed_dask_worker_is_survived(tmp_path, monkeypatch):
+def test_a_killed_dask_worker_is_survived(tmp_path):
     """A Dask worker process dies mid-chunk: the nanny restarts it, the chunk runs again, same map."""
     ref = run_basin(SPIRAL, "follower", grid=12, tile=4, **W1)
-    monkeypatch.setenv(TEST_HOOK_ENV, json.dumps({"exit_once": [3], "marker_dir": str(tmp_path)}))
-    with make_executor("dask", workers=2) as ex:
+    with inject("basin", exit_once=[3], marker_dir=tmp_path), make_executor("dask", workers=2) as ex:
         res = run_basin(SPIRAL, "follower", grid=12, tile=4, executor=ex, **W1)
     for f in FIELDS:
         np.testing.assert_array_equal(getattr(res, f), getattr(ref, f), err_msg=f)

@@ -18,7 +18,7 @@ from typing import Any, Callable
 import numpy as np
 
 from ..params import HerdingParams
-from ._run import ChunkJob, maybe_inject_failure, run_chunks
+from ._run import ChunkJob, run_chunks
 
 __all__ = ["run_basin", "basin_job", "DEFAULT_TILE"]
 
@@ -54,7 +54,6 @@ def _label(ctx: _BasinContext, pts: np.ndarray, threads: int | None):
 
 
 def _basin_tile(ctx: _BasinContext, item: dict, threads: int | None) -> dict:
-    maybe_inject_failure(item["index"])
     i0, i1, j0, j1 = item["rows"][0], item["rows"][1], item["cols"][0], item["cols"][1]
     X, Y = np.meshgrid(ctx.x[j0:j1], ctx.y[i0:i1])
     pts = np.stack([X.ravel(), Y.ravel()], axis=-1)

@@ -18,7 +18,7 @@ from typing import Callable
 import numpy as np
 
 from ..params import HerdingParams
-from ._run import ChunkJob, maybe_inject_failure, run_chunks
+from ._run import ChunkJob, run_chunks
 
 __all__ = ["run_flocks", "FlockEnsemble", "random_flock"]
 
@@ -35,7 +35,6 @@ def _flock_chunk(ctx: dict, item: dict, threads: int | None) -> dict:
     from ..engine import simulate_flock
     from ..equilibria import equilibria
 
-    maybe_inject_failure(item["index"])
     p: HerdingParams = ctx["params"]
     out = {"final_uv": [], "status": [], "kappa": [], "distance": []}
     for i in range(item["start"], item["stop"]):

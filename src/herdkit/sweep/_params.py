@@ -37,7 +37,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from ..params import DEFAULT_KAPPA, HerdingParams
-from ._run import ChunkJob, maybe_inject_failure, run_chunks
+from ._run import ChunkJob, run_chunks
 
 __all__ = ["AXES", "parse_grid", "parameter_sweep", "SweepResult", "sweep_job"]
 
@@ -179,7 +179,6 @@ def _column_dtype(column: str):
 
 
 def _sweep_chunk(ctx: dict, item: dict, threads: int | None) -> dict:
-    maybe_inject_failure(item["index"])
     rows = [evaluate_point(HerdingParams(*p[:4]), None if math.isnan(p[4]) else p[4], ctx["opts"], threads)
             for p in ctx["points"][item["start"]:item["stop"]]]
     return {c: np.array([r[c] for r in rows]) for c in ctx["columns"]}

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from dataclasses import dataclass, field
@@ -15,13 +14,7 @@ from .._validate import integer
 from ._executors import Executor, make_executor
 from ._store import ChunkError, ChunkStore
 
-__all__ = ["ChunkJob", "RunReport", "SweepError", "run_chunks", "TEST_HOOK_ENV"]
-
-TEST_HOOK_ENV = "HERDKIT_SWEEP_TEST_HOOK"
-"""Fault injection for the tests (JSON): ``{"fail_once": [i, ...], "marker_dir": DIR}`` makes the
-task of chunk i raise once (a marker file remembers it across processes), ``{"fail_always": [i]}``
-on every attempt, ``{"exit_once": [i], "marker_dir": DIR}`` kills the worker process running it once;
-``{"interrupt_after": k}`` raises KeyboardInterrupt in the client after k chunks were computed."""
+__all__ = ["ChunkJob", "RunReport", "SweepError", "run_chunks"]
 
 
 class SweepError(RuntimeError):
@@ -95,28 +88,6 @@ class RunReport:
         }
 
 
-def _hook() -> dict:
-    text = os.environ.get(TEST_HOOK_ENV)
-    return json.loads(text) if text else {}
-
-
-def maybe_inject_failure(index: int) -> None:
-    """Test hook (see :data:`TEST_HOOK_ENV`): fail chunk ``index`` once."""
-    hook = _hook()
-    if index in hook.get("fail_always", ()):
-        raise RuntimeError(f"injected permanent failure of chunk {index}")
-    if index in hook.get("exit_once", ()):  # the worker process dies, as if killed
-        marker = os.path.join(hook["marker_dir"], f"exited-{index}")
-        if not os.path.exists(marker):
-            open(marker, "w").close()
-            os._exit(17)
-    if index in hook.get("fail_once", ()):
-        marker = os.path.join(hook["marker_dir"], f"failed-{index}")
-        if not os.path.exists(marker):
-            open(marker, "w").close()
-            raise RuntimeError(f"injected failure of chunk {index}")
-
-
 def run_chunks(
     job: ChunkJob,
     *,
@@ -160,7 +131,6 @@ def run_chunks(
     own_executor = not isinstance(executor, Executor)
     ex = make_executor(executor) if own_executor else executor
     report.executor = ex.describe()
-    hook = _hook()
     failed: dict[int, str] = {}
     link = getattr(ex, "dashboard_link", None)
     try:
@@ -195,8 +165,6 @@ def run_chunks(
                         results[i] = arrays
                         report.computed.append(i)
                         bar.update(weights[i])
-                        if "interrupt_after" in hook and len(report.computed) >= int(hook["interrupt_after"]):
-                            raise KeyboardInterrupt  # test hook: the client dies after k chunks
     finally:
         if own_executor:
             ex.close()
