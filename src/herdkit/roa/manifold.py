@@ -174,13 +174,17 @@ def stable_manifold(
     rtol: float = 1e-11,
     atol: float = 1e-13,
     max_segment: float = 2e-3,
+    arrival_distance: float | None = None,
 ) -> tuple[ManifoldBranch, ManifoldBranch]:
     """Both branches of the saddle's stable manifold, integrated backward in time.
 
     Starts at saddle ± ``offset`` · v_s (v_s the unit stable eigenvector) and runs
     ẋ = −f(x) with DOP853 until the pursuer's singularity, ``max_radius`` or
-    ``max_time`` (a solver that gives up within 10 ``singular_distance`` of the pursuer
-    has reached the singularity too). The output is resampled with the dense output so
+    ``max_time`` (a solver that gives up within ``arrival_distance`` of the pursuer —
+    default 10 ``singular_distance``; herdkit's basins pass 10 collision distances —
+    while still closing in on it has reached the singularity too: near the pursuer a
+    law k/d^p falls into it in finite time, d^{p+1} ∝ t* − t, faster than double
+    precision resolves the time for large p). The output is resampled with the dense output so
     that no segment is longer than ``max_segment``.
     """
     s = np.asarray(saddle, dtype=float)
@@ -214,8 +218,12 @@ def stable_manifold(
         if sol.status == -1:
             # near the pursuer a stronger law (p > 2) makes the backward flow fall into the singularity
             # in finite time, faster than the step size can follow: the solver stops just short of it
-            near = pursuer_distance(sol.y[:, -1]) < 10.0 * singular_distance
-            end = "singularity" if near else "failed"
+            # (d^{p+1} ∝ t* − t: for p = 4 the last 3e-3 take less time than double precision resolves);
+            # it has arrived if it stopped close to the pursuer while still closing in on it
+            dist = np.array([pursuer_distance(y) for y in sol.y[:, -max(10, sol.y.shape[1] // 10):].T])
+            closing = bool(np.all(np.diff(dist) < 0.0))
+            near = dist[-1] < (10.0 * singular_distance if arrival_distance is None else arrival_distance)
+            end = "singularity" if near and closing else "failed"
         elif sol.status == 1:
             end = "singularity" if sol.t_events[0].size else "far"
         else:
@@ -254,6 +262,9 @@ def _trace_basin(params, kappa, saddle_eq, stable_eq, **options) -> ExactBasin:
         return math.hypot(y[0] - rp, y[1])
 
     J = numeric_jacobian(lambda x: f(x[None, :])[0], saddle_eq.uv)
+    from ..model import as_model
+
+    options.setdefault("arrival_distance", 10.0 * as_model(params).default_collision_distance())
     a, b = stable_manifold(f, saddle_eq.uv, J, pursuer_distance, **options)
     closed = a.end == "singularity" and b.end == "singularity"
     polygon = np.vstack([a.points[::-1], b.points[1:]])
