@@ -5,12 +5,11 @@ from __future__ import annotations
 import math
 import os
 
+import numba
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
-
-import numba
 
 import herdkit as hk
 from herdkit.engine import (

@@ -264,9 +264,9 @@ def circle_targets(model, speed, seeds):
     for i in range(n):
         ua, va = to_uv(*a[i])
         ub, vb = to_uv(*b[i])
-        if math.hypot(ub - ua, vb - va) < 1e-8 and math.hypot(ub, vb) < R:
-            if all(math.hypot(ub - s[0], vb - s[1]) > 1e-5 for s in stars):
-                stars.append((ub, vb))
+        rest = math.hypot(ub - ua, vb - va) < 1e-8 and math.hypot(ub, vb) < R
+        if rest and all(math.hypot(ub - s[0], vb - s[1]) > 1e-5 for s in stars):
+            stars.append((ub, vb))
     return stars
 
 
@@ -416,7 +416,9 @@ def test_custom_law_end_to_end_through_the_engine():
     """A Hill law compiled from this module: farthest labels, follower labels and a flock against the
     typed-out reference (same rules as above); the first use compiles the law's own kernels."""
     law = CustomLaw(hill, (3.0, 0.8))
-    speed = lambda d: 3.0 / (1.0 + (d / 0.8) ** 4)  # noqa: E731
+    def speed(d):
+        return 3.0 / (1.0 + (d / 0.8) ** 4)
+
     model = spiral(law)
     t0 = time.perf_counter()
     res = label_leaders(model, GRID, t_final=60.0)

@@ -20,11 +20,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .model import HerdingParams, Model, as_model
-from .model import _formulas as _F
 
 __all__ = [
-    "pursuer_radius_kernel",
-    "uv_velocity_kernel",
     "pursuer_radius",
     "pursuer_xy",
     "rhs_uv",
@@ -36,19 +33,6 @@ __all__ = [
 
 Array = NDArray[np.float64]
 Params = HerdingParams | Model
-
-pursuer_radius_kernel = _F.pursuer_radius
-"""R e^{k1 (r0 − κ)} (eq. (3)), as the compiled engine calls it."""
-
-
-def uv_velocity_kernel(u, v, rp, k, omega):
-    """The paper's law k/d² in the turning frame, as the compiled engine of herdkit 0.1.0 calls it
-    (self-contained, so that Numba compiles it; the engine moves to the model's formulas)."""
-    du = u - rp
-    d2 = du * du + v * v
-    f = k / (d2 * np.sqrt(d2))
-    return f * du + omega * v, f * v - omega * u
-
 
 def _without_limit(model: Model, what: str) -> None:
     if model.pursuer.speed_limit is not None:

@@ -2,7 +2,15 @@
 
 One adaptive DOP853 integrator per trajectory (tableau read from SciPy, step
 control identical to ``solve_ivp``), compiled with Numba and run in parallel over
-trajectories, in the rotating (u, v) frame where the system is time-invariant.
+trajectories, in the frame turning with the pursuer.
+
+Every entry takes a :class:`~herdkit.model.Model` (any evader law, including a
+user's compiled law; the spiral or circle pursuer law with an optional speed limit)
+or a :class:`~herdkit.params.HerdingParams` (the paper's model). Each trajectory is
+one evader driven by the pursuer alone: the farthest case and the circle law, or
+followers of one shared leader table. Models that couple the evaders (feedback from
+the farthest evader now under the spiral law, repulsion) are refused for followers
+and flocks: they need the coupled engine.
 
 * :func:`leader_table` — integrate evader 0 (the leader) once; followers share it.
 * :mod:`herdkit.engine.labels` — initial conditions → labels (equilibrium index,
@@ -13,7 +21,8 @@ trajectories, in the rotating (u, v) frame where the system is time-invariant.
 
 Compiled code is cached on disk (``cache=True``): the first call in a fresh
 environment spends about a minute compiling (every mode of the kernels), later
-processes load it from ``__pycache__`` in about a second.
+processes load it from ``__pycache__`` in about a second. A custom law's kernels are
+compiled in each process on first use and not cached (see ``_instances``).
 """
 
 from __future__ import annotations

@@ -7,8 +7,11 @@ law the kernels' source is executed a second time into a fresh module object, wi
 law's compiled function and parameters injected as the globals ``_CUSTOM_SPEED`` and
 ``_CUSTOM_PARAMS`` before the source runs. In that instance ``speed_factor`` calls the
 law, nothing is cached on disk, and every kernel compiles on its first use in the
-process (about 10 s for the label kernels and as much again for the flock kernels; see
-the engine's tests). Instances are kept per law for the life of the process.
+process: measured on 2 cores, about 15 s for the label kernels (the farthest, circle and
+follower maps and the certificates), 1 s for the leader table and 7 s for the flock
+kernels, so about 24 s for a law used everywhere, against about 1 s to load the
+built-in instance from the cache. Instances are kept per law (equal laws share one)
+for the life of the process.
 """
 
 from __future__ import annotations

@@ -6,9 +6,9 @@ follow ``scipy.integrate._ivp.rk`` line by line, so that for the same right-hand
 side the engine takes the same steps as ``solve_ivp(method="DOP853")`` up to
 floating-point summation order.
 
-The right-hand side is passed as a tuple ``rhs_args`` understood by
-:func:`herdkit.engine._kernels.rhs`; the stepper is written for a state of two
-components (u, v) held in scalars, which is what one evader in the rotating frame is.
+The right-hand side is :func:`herdkit.engine._kernels.rhs` of the model's record and
+table; the stepper is written for a state of two components (u, v) held in scalars,
+which is what one evader in the rotating frame is.
 """
 
 from __future__ import annotations

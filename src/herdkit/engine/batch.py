@@ -417,7 +417,7 @@ def _leader_angle(model: Model, kappa: float, grid: Array, dt: float, uv: Array,
     rough = rough[np.argsort(gap[rough])[::-1][:MAX_ADAPTIVE]]
     for i in rough:
         row = np.array([i])
-        steps[i] = dt * quad(lambda s: float(rate_at(row, np.array([s]))[0]), 0.0, 1.0, epsabs=1e-15,
+        steps[i] = dt * quad(lambda s, row=row: float(rate_at(row, np.array([s]))[0]), 0.0, 1.0, epsabs=1e-15,
                              epsrel=1e-13, limit=200)[0]
     return np.concatenate([[0.0], np.cumsum(steps)])
 
