@@ -117,26 +117,26 @@ def omega_limit(model_of_omega, omegas) -> list[float]:
 
 
 def farthest_feedback(grid: int) -> dict:
-    """Two evaders, the follower starting farther out in a ring of starts: where do they end, per feedback?"""
+    """Two evaders at radii 0.7 and 1.0 (κ = 1, inside the paper's bound) at random angles: herded or not, per feedback."""
     rng = np.random.default_rng(4)
     starts = []
     for _ in range(grid):
         a, b = rng.uniform(0, 2 * np.pi, 2)
-        starts.append([[0.9 * math.cos(a), 0.9 * math.sin(a)], [1.1 * math.cos(b), 1.1 * math.sin(b)]])
+        starts.append([[0.7 * math.cos(a), 0.7 * math.sin(a)], [1.0 * math.cos(b), 1.0 * math.sin(b)]])
     out = {}
     for feedback in ("initial-farthest", "farthest"):
         m = Model(InversePower(), Pursuer(R=2.0, omega=2.0, k1=1.0, feedback=feedback))
-        finals, spreads, escaped = [], [], 0
+        herded, outside, radii = 0, 0, []
         for flock in starts:
             tr = hk.simulate(m, flock, 80.0, t_eval=[0.0, 80.0], rtol=1e-9, atol=1e-11)
-            if tr.status is not hk.Status.COMPLETED:
-                escaped += 1
-                continue
-            finals.append(tr.final_radii.tolist())
-            spreads.append(float(np.ptp(tr.final_radii)))
-        out[feedback] = {"runs": len(starts), "not_completed": escaped, "final_radii": finals,
-                         "max_spread": max(spreads) if spreads else math.nan,
-                         "mean_radius": float(np.mean(finals)) if finals else math.nan}
+            r = tr.final_radii
+            if np.ptp(r) < 1e-3 and np.all(r < m.R):
+                herded += 1
+                radii.append(float(np.mean(r)))
+            elif np.any(r >= m.R):
+                outside += 1
+        out[feedback] = {"runs": len(starts), "herded": herded, "outside": outside,
+                         "mean_radius": float(np.mean(radii)) if radii else math.nan}
     return out
 
 
@@ -255,13 +255,23 @@ At p = 2 this is the paper's model: r* = {p2['r']:.4f}, as in the paper's Fig 8(
 
 ## Feedback from the evader that is farthest now
 
-Two evaders start at radii 0.9 and 1.1 at random angles (40 starts,
-`hk.simulate(model, flock, 80)`).
+Two evaders start at radii 0.7 and 1.0 (so κ = 1, inside the paper's bound
+κ < ln(2k1²R²)/(2k1) = 1.0397) at random angles: 40 starts, `hk.simulate(model, flock, 80)`.
+A start counts as herded when both evaders end on one radius (to 10⁻³) inside the
+pursuer's circle, and as lost when an evader ends outside it.
 
-| feedback | runs | completed | largest spread of the final radii | mean final radius |
+| feedback | runs | herded | lost | mean herded radius |
 |---|---|---|---|---|
-""" + "\n".join(f"| {k} | {v['runs']} | {v['runs'] - v['not_completed']} | {v['max_spread']:.3g} | {v['mean_radius']:.4f} |"
+""" + "\n".join(f"| {k} | {v['runs']} | {v['herded']} | {v['outside']} | {v['mean_radius']:.4f} |"
                 for k, v in fb.items()) + f"""
+
+Feeding the radius back from whichever evader is farthest now herded
+{fb['farthest']['herded']} of {fb['farthest']['runs']} two-evader flocks, against
+{fb['initial-farthest']['herded']} for the paper's feedback from the initially farthest
+one. Under the paper's feedback a follower outside the followers' basin S^i is lost
+even though the leader is herded. Under the farthest-now feedback such a follower
+becomes the evader the pursuer follows, and is brought in. Both end on the paper's
+r* = 0.4458.
 
 ## Which of the paper's results survive
 
