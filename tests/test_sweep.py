@@ -240,7 +240,7 @@ def test_cli_sweep_writes_table_and_heatmaps(tmp_path, capsys):
     (["--omega", "1:5:x"], "`--omega` must be a number, a comma list such as 1,2,4 or a range START:STOP:N"),
     (["--R", "1,,2"], "`--R` must be a number"),
     (["--kappa", "1:2:1"], "`--kappa` '1:2:1': START:STOP:N needs N ≥ 2"),
-    (["--R=-1,2"], "the grid point k=1, omega=2, R=-1, k1=1 is invalid"),
+    (["--R=-1,2"], "the grid point k=1, omega=2, R=-1, k1=1, kappa=1, p=2 is invalid: `--R` must be positive"),
     (["--omega", "1:2:3", "--R", "1,2", "--k1", "1,2", "--plot", "x.png"], "plots need a sweep over one or two"),
     (["--resume"], "`--resume` needs `--out STORE`"),
     (["--dask", "local", "--scheduler", "tcp://127.0.0.1:1"], "give either `--dask local`"),

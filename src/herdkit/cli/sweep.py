@@ -13,7 +13,7 @@ from pathlib import Path
 
 from .._io import check_path_name, check_writable
 from ..params import DEFAULT_KAPPA, PAPER_EXAMPLE
-from ._common import emit_json, positive_int, positive_real, real
+from ._common import emit_json, given, positive_int, positive_real, real, triple
 
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
 GRID_HELP = "a value, a comma list (1,2,4) or START:STOP:N (N points, linspace)"
@@ -118,7 +118,8 @@ def register(sub) -> None:
         description=(
             "Evaluate the theory (equilibrium r*, R*, psi*, convergence rate, which of the paper's conditions hold) "
             "and optionally the basin fraction/area (compiled engine) and the Lyapunov ellipse area and PI-ROA "
-            "radius at every point of a grid over k, omega, R, k1 and kappa. Each of these takes " + GRID_HELP + ". "
+            "radius at every point of a grid over k, omega, R, k1, kappa and the model's p, length, v-max, "
+            "speed-limit and k-e. Each of these takes " + GRID_HELP + ". "
             "Writes a CSV table (and Parquet when pyarrow is installed) and heatmaps; with --out STORE every "
             "finished chunk is saved, and --resume continues an interrupted sweep."
         ),
@@ -128,6 +129,19 @@ def register(sub) -> None:
                         ("R", "initial pursuer radius"), ("k1", "spiral gain (0: circle law)"),
                         ("kappa", "initial radius of the farthest evader (spiral law)")):
         g.add_argument(f"--{name}", default=DEFAULTS[name], metavar="GRID", help=f"{help_} (default {DEFAULTS[name]})")
+    for name, help_ in (("p", "exponent p of inverse-power and saturated"), ("length", "decay length of exponential"),
+                        ("v-max", "top speed of saturated"), ("speed-limit", "the pursuer's speed limit"),
+                        ("k-e", "repulsion strength (needs --repulsion)")):
+        g.add_argument(f"--{name}", default=None, metavar="GRID", help=f"{help_} (default: the base model's)")
+    m = p.add_argument_group("base model (defaults: the paper's)")
+    m.add_argument("--evader-law", choices=("inverse-power", "exponential", "saturated"), default="inverse-power",
+                   help="evader speed law (default inverse-power, p = 2)")
+    m.add_argument("--feedback", choices=("initial-farthest", "farthest"), default="initial-farthest",
+                   help="the pursuer follows the evader farthest at t = 0 (the paper) or now (default initial-farthest)")
+    m.add_argument("--repulsion", type=triple, default=None, metavar="K_E,Q,CUTOFF",
+                   help="evader-evader repulsion of the base model (default none)")
+    m.add_argument("--model", type=Path, default=None, metavar="FILE.toml",
+                   help="the base model from a TOML file (replaces --evader-law, --feedback, --repulsion)")
     q = p.add_argument_group("what to compute")
     q.add_argument("--basin-grid", type=positive_int, default=None, metavar="N",
                    help="also the basin fraction and area on an N x N grid (follower set with the leader at (kappa, 0); "
@@ -156,9 +170,11 @@ def register(sub) -> None:
 
 
 def _print_table(res, out) -> None:
-    cols = [c for c in ("k", "omega", "R", "k1", "kappa", "r_star", "R_star", "psi_star", "rate", "conditions_hold",
+    from ..sweep._params import AXES
+
+    cols = [c for c in (*AXES, "r_star", "R_star", "psi_star", "rate", "kind", "conditions_hold",
                         "basin_fraction", "basin_area", "ellipse_area", "pi_roa_radius") if c in res.columns]
-    cols = [c for c in cols if c not in ("k", "omega", "R", "k1", "kappa") or c in res.swept]
+    cols = [c for c in cols if c not in AXES or c in res.swept]
     rows = res.rows()
     out.write("  " + "  ".join(f"{c:>12}" for c in cols) + "\n")
     shown = rows if len(rows) <= 40 else rows[:20]
@@ -166,10 +182,24 @@ def _print_table(res, out) -> None:
         cells = []
         for c in cols:
             v = r[c]
-            cells.append(f"{str(v):>12}" if isinstance(v, bool) else f"{v:>12.6g}")
+            cells.append(f"{str(v):>12}" if isinstance(v, (bool, str)) else f"{v:>12.6g}")
         out.write("  " + "  ".join(cells) + ("  " + r["note"] if r["note"] else "") + "\n")
     if len(shown) < len(rows):
         out.write(f"  ... {len(rows) - len(shown)} more rows in the table file\n")
+
+
+def _base_model(args: argparse.Namespace):
+    """The base model: --model FILE, or --evader-law/--feedback/--repulsion on the paper's law (the axes set the rest)."""
+    from ..model import Exponential, InversePower, Model, Pursuer, Repulsion, Saturated, load_model
+
+    if args.model is not None:
+        for option in ("--evader-law", "--feedback", "--repulsion"):
+            if given(args, option):
+                raise ValueError(f"`--model` gives the base model; drop `{option}` (or drop --model).")
+        return load_model(args.model)
+    law = {"inverse-power": InversePower, "exponential": Exponential, "saturated": Saturated}[args.evader_law]()
+    rep = None if args.repulsion is None else Repulsion(*args.repulsion)
+    return Model(law, Pursuer(feedback=args.feedback), rep)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -179,13 +209,15 @@ def run(args: argparse.Namespace) -> int:
 
     axes = {}
     for name in AXES:
-        axes[name] = parse_grid(getattr(args, name), f"--{name}")
+        text = getattr(args, name)
+        axes[name] = None if text is None else parse_grid(text, f"--{name.replace('_', '-')}")
     if all(v == 0.0 for v in axes["k1"]) and args.kappa == DEFAULTS["kappa"]:
         axes["kappa"] = None  # circle law only: kappa plays no role
+    base = _base_model(args)
     options = dict(basin_grid=args.basin_grid, basin_extent=args.basin_extent, t_final=args.t_final, rtol=args.rtol,
                    atol=args.atol, ellipse=args.ellipse, chunk_size=args.chunk_size)
     # validate everything before any work (and before a store or cluster exists)
-    job, _ = sweep_job(**axes, **options)
+    job, _ = sweep_job(base, **axes, **options)
     swept = [a for a in AXES if axes[a] is not None and len(axes[a]) > 1]
     if args.plot is not None:
         check_plottable(swept)
@@ -208,7 +240,7 @@ def run(args: argparse.Namespace) -> int:
                         resume=args.resume, argument="--out")
     executor = executor_from_args(args)
     try:
-        res = parameter_sweep(**axes, **options, store=args.out, resume=True,
+        res = parameter_sweep(base, **axes, **options, store=args.out, resume=True,
                               executor=executor, retries=args.retries, progress=not args.no_progress)
     except SweepError as exc:
         print(f"herdkit sweep: error: {exc}", file=sys.stderr)

@@ -1,4 +1,9 @@
-"""Parameter sweeps: theory (and optionally basins and Lyapunov ellipses) over a grid of (k, ω, R, k1, κ).
+"""Parameter sweeps: theory (and optionally basins and Lyapunov ellipses) over a grid of model parameters.
+
+The axes are the paper's (k, ω, R, k1, κ) and the model's (the exponent p, the decay
+length, the top speed v_max of the evader law, the pursuer's speed limit, the
+repulsion strength k_e); an axis not given keeps the base model's value, and an axis
+the base model's law has not (p of the exponential law) is refused.
 
 Every grid point is one independent evaluation; points are grouped into chunks that
 run on any executor and go into a resumable store like basin tiles do.
@@ -36,13 +41,19 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from dataclasses import replace
+
+from ..model import CustomLaw, Model, Repulsion, as_model
 from ..params import DEFAULT_KAPPA, HerdingParams
 from ._run import ChunkJob, run_chunks
 
-__all__ = ["AXES", "parse_grid", "parameter_sweep", "SweepResult", "sweep_job"]
+__all__ = ["AXES", "MODEL_AXES", "parse_grid", "parameter_sweep", "SweepResult", "sweep_job", "point_model"]
 
-AXES = ("k", "omega", "R", "k1", "kappa")
+AXES = ("k", "omega", "R", "k1", "kappa", "p", "length", "v_max", "speed_limit", "k_e")
 """Parameters a sweep can vary, in the order of the result's axes (the last varies fastest)."""
+MODEL_AXES = ("p", "length", "v_max", "speed_limit", "k_e")
+"""The axes beyond the paper's: NaN where the base model has no such parameter."""
+_LAW_AXES = ("k", "p", "length", "v_max")
 
 _NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _RANGE = re.compile(rf"^\s*({_NUM})\s*:\s*({_NUM})\s*:\s*(\d+)\s*$")
@@ -102,7 +113,7 @@ def _axis(name: str, value: Any) -> np.ndarray | None:
 # --------------------------------------------------------------------------- one point
 
 
-def evaluate_point(params: HerdingParams, kappa: float | None, opts: dict, threads: int | None = None) -> dict:
+def evaluate_point(params: HerdingParams | Model, kappa: float | None, opts: dict, threads: int | None = None) -> dict:
     """All columns at one parameter point (NaN plus a note where a quantity does not exist)."""
     from ..equilibria import conditions, equilibria
     from ..stability import stability
@@ -126,7 +137,9 @@ def evaluate_point(params: HerdingParams, kappa: float | None, opts: dict, threa
         return out
     for name in ("spiral_gain", "kappa_bound", "circle_existence"):
         out[name] = bool(conds[name].holds)
-    out["conditions_hold"] = all(c.holds for c in conds.values() if c.applies)
+    applying = [c for c in conds.values() if c.applies]
+    # no condition applies beyond the paper's model: "the conditions hold" is then false, not vacuously true
+    out["conditions_hold"] = bool(applying) and all(c.holds for c in applying)
     out["n_equilibria"] = len(eqs)
     chosen = None
     if eqs:
@@ -179,7 +192,8 @@ def _column_dtype(column: str):
 
 
 def _sweep_chunk(ctx: dict, item: dict, threads: int | None) -> dict:
-    rows = [evaluate_point(HerdingParams(*p[:4]), None if math.isnan(p[4]) else p[4], ctx["opts"], threads)
+    base = Model.from_dict(ctx["model"])
+    rows = [evaluate_point(point_model(base, p), None if math.isnan(p[4]) else p[4], ctx["opts"], threads)
             for p in ctx["points"][item["start"]:item["stop"]]]
     return {c: np.array([r[c] for r in rows]) for c in ctx["columns"]}
 
@@ -273,15 +287,40 @@ class SweepResult:
 # --------------------------------------------------------------------------- driver
 
 
-def _axes_values(params: HerdingParams | None, given: dict) -> dict:
-    """Each axis: the value given (a number, a sequence or a grid spec), else the base ``params``' own
-    (κ: :data:`herdkit.params.DEFAULT_KAPPA`)."""
-    if params is None:
-        params = HerdingParams()
-    if not isinstance(params, HerdingParams):
-        raise TypeError(f"`params` must be a HerdingParams, got {type(params).__name__}.")
-    base = {**params.to_dict(), "kappa": DEFAULT_KAPPA}
-    return {a: (base[a] if given[a] is None else given[a]) for a in AXES}
+def _axes_values(params: HerdingParams | Model | None, given: dict) -> tuple[Model, dict]:
+    """The base model and each axis: the value given (a number, a sequence or a grid spec), else the base
+    model's own (κ: :data:`herdkit.params.DEFAULT_KAPPA`; NaN for a parameter the base model has not)."""
+    model = as_model(HerdingParams() if params is None else params)
+    law = model.evader
+    fields = getattr(law, "__dataclass_fields__", {})
+    base: dict[str, Any] = {name: (getattr(law, name) if name in fields and not isinstance(law, CustomLaw) else None)
+                            for name in _LAW_AXES}
+    base.update(omega=model.omega, R=model.R, k1=model.k1, kappa=DEFAULT_KAPPA,
+                speed_limit=model.pursuer.speed_limit,
+                k_e=None if model.repulsion is None else model.repulsion.k_e)
+    for name, value in given.items():
+        if value is None:
+            continue
+        if name in _LAW_AXES and base[name] is None:
+            raise ValueError(f"`{name}` is no parameter of the base model's {law.name} law; sweep a law that has it.")
+        if name == "k_e" and model.repulsion is None:
+            raise ValueError("`k_e` needs a base model with repulsion (its q and cutoff are kept).")
+    return model, {a: (base[a] if given[a] is None else given[a]) for a in AXES}
+
+
+def point_model(base: Model, point: np.ndarray) -> HerdingParams | Model:
+    """The model at one sweep point (values in AXES order, NaN = the base's own); the paper's
+    HerdingParams when it is the paper's model, so that the closed forms are used."""
+    values = dict(zip(AXES, (float(v) for v in point)))
+    law_changes = {a: values[a] for a in _LAW_AXES if not math.isnan(values[a])}
+    pursuer = replace(base.pursuer, omega=values["omega"], R=values["R"], k1=values["k1"],
+                      speed_limit=None if math.isnan(values["speed_limit"]) else values["speed_limit"])
+    evader = base.evader if isinstance(base.evader, CustomLaw) else replace(base.evader, **law_changes)
+    repulsion = base.repulsion
+    if repulsion is not None and not math.isnan(values["k_e"]):
+        repulsion = Repulsion(values["k_e"], repulsion.q, repulsion.cutoff)
+    model = Model(evader, pursuer, repulsion)
+    return model.params if model.is_paper else model
 
 
 def _circle_only(k1_axis: np.ndarray) -> bool:
@@ -289,13 +328,18 @@ def _circle_only(k1_axis: np.ndarray) -> bool:
 
 
 def sweep_job(
-    params: HerdingParams | None = None,
+    params: HerdingParams | Model | None = None,
     *,
     k: Any = None,
     omega: Any = None,
     R: Any = None,
     k1: Any = None,
     kappa: Any = None,
+    p: Any = None,
+    length: Any = None,
+    v_max: Any = None,
+    speed_limit: Any = None,
+    k_e: Any = None,
     basin_grid: int | None = None,
     basin_extent: Sequence[float] | None = None,
     t_final: float = 100.0,
@@ -305,30 +349,32 @@ def sweep_job(
     chunk_size: int | None = None,
 ) -> tuple[ChunkJob, dict]:
     """Validate every point, cut the grid into chunks; returns the job and the axes."""
-    values = _axes_values(params, {"k": k, "omega": omega, "R": R, "k1": k1, "kappa": kappa})
+    base, values = _axes_values(params, {"k": k, "omega": omega, "R": R, "k1": k1, "kappa": kappa, "p": p,
+                                         "length": length, "v_max": v_max, "speed_limit": speed_limit, "k_e": k_e})
     axes = {}
     for name, value in values.items():
-        axes[name] = _axis(name, value)
+        axes[name] = np.array([math.nan]) if value is None else _axis(name, value)
     if kappa is None and _circle_only(axes["k1"]):
         axes["kappa"] = np.array([math.nan])  # the circle law has no kappa
     total = math.prod(len(axes[a]) for a in AXES)
     if total > MAX_POINTS:
         raise ValueError(
-            f"the sweep has {total} points ({' x '.join(str(len(axes[a])) for a in AXES)} over k, omega, R, k1, kappa), "
+            f"the sweep has {total} points ({' x '.join(str(len(axes[a])) for a in AXES)} over {', '.join(AXES)}), "
             f"more than the {MAX_POINTS} allowed; give shorter axes."
         )
     mesh = np.meshgrid(*(axes[a] for a in AXES), indexing="ij")
     points = np.stack([m.ravel() for m in mesh], axis=-1)
-    for p in points:
+    for pt in points:
         try:
-            point = HerdingParams(*p[:4])
+            point = point_model(base, pt)
         except (ValueError, TypeError) as exc:
-            raise ValueError(f"the grid point k={p[0]:g}, omega={p[1]:g}, R={p[2]:g}, k1={p[3]:g} is invalid: {exc}") from None
+            where = ", ".join(f"{a}={v:g}" for a, v in zip(AXES, pt) if not math.isnan(v))
+            raise ValueError(f"the grid point {where} is invalid: {exc}") from None
         if not point.is_circle_law:
-            if math.isnan(p[4]):
+            if math.isnan(pt[4]):
                 raise ValueError("the spiral law (k1 > 0) needs `kappa` (the farthest evader's initial radius).")
-            if p[4] <= 0:
-                raise ValueError(f"`kappa` must be positive (the farthest evader's initial radius), got {p[4]:g}.")
+            if pt[4] <= 0:
+                raise ValueError(f"`kappa` must be positive (the farthest evader's initial radius), got {pt[4]:g}.")
     if basin_grid is not None:
         from ..roa.basin import check_extent, check_grid
 
@@ -350,23 +396,29 @@ def sweep_job(
         list(ELLIPSE_COLUMNS) if ellipse else []) + ["note"]
     n = points.shape[0]
     items = [{"index": i, "start": a, "stop": min(n, a + chunk_size)} for i, a in enumerate(range(0, n, chunk_size))]
-    spec = {"axes": {a: [None if math.isnan(v) else float(v) for v in axes[a]] for a in AXES}, "options": opts}
-    layout = {"chunk_size": int(chunk_size), "n_points": int(n), "order": "C order over k, omega, R, k1, kappa"}
+    spec = {"model": base.to_dict(), "axes": {a: [None if math.isnan(v) else float(v) for v in axes[a]] for a in AXES},
+            "options": opts}
+    layout = {"chunk_size": int(chunk_size), "n_points": int(n), "order": f"C order over {', '.join(AXES)}"}
     job = ChunkJob(kind="sweep", spec=spec, layout=layout, items=items, task=_sweep_chunk,
-                   context={"points": points, "opts": opts, "columns": columns},
+                   context={"points": points, "opts": opts, "columns": columns, "model": base.to_dict()},
                    weights=[it["stop"] - it["start"] for it in items], unit="point",
                    expected=lambda item: {c: (_column_dtype(c), (item["stop"] - item["start"],)) for c in columns})
-    return job, {"axes": axes, "points": points, "opts": opts, "columns": columns}
+    return job, {"axes": axes, "points": points, "opts": opts, "columns": columns, "model": base}
 
 
 def parameter_sweep(
-    params: HerdingParams | None = None,
+    params: HerdingParams | Model | None = None,
     *,
     k: Any = None,
     omega: Any = None,
     R: Any = None,
     k1: Any = None,
     kappa: Any = None,
+    p: Any = None,
+    length: Any = None,
+    v_max: Any = None,
+    speed_limit: Any = None,
+    k_e: Any = None,
     basin_grid: int | None = None,
     basin_extent: Sequence[float] | None = None,
     t_final: float = 100.0,
@@ -384,10 +436,13 @@ def parameter_sweep(
 
     Parameters
     ----------
-    params : HerdingParams, optional
-        The base law (default ``HerdingParams()``, the paper's worked example): every
+    params : HerdingParams or herdkit.model.Model, optional
+        The base model (default ``HerdingParams()``, the paper's worked example): every
         axis not given keeps its value.
-    k, omega, R, k1, kappa : float, sequence, or str
+    k, omega, R, k1, kappa, p, length, v_max, speed_limit, k_e : float, sequence, or str
+        The paper's parameters, and the evader law's exponent p, decay length and top
+        speed v_max (those it has), the pursuer's speed limit and the repulsion
+        strength (needs a base model with repulsion).
         A value, a sequence of values, or a grid spec (``"1:5:9"``, ``"1,2,4"``; see
         :func:`parse_grid`). The grid is their Cartesian product. κ defaults to
         :data:`herdkit.params.DEFAULT_KAPPA`; it plays no role where k1 = 0.
@@ -417,7 +472,8 @@ def parameter_sweep(
     (['omega'], [0.645, 0.4458, 0.3464])
     """
     t0 = time.perf_counter()
-    job, extra = sweep_job(params, k=k, omega=omega, R=R, k1=k1, kappa=kappa, basin_grid=basin_grid, basin_extent=basin_extent, t_final=t_final,
+    job, extra = sweep_job(params, k=k, omega=omega, R=R, k1=k1, kappa=kappa, p=p, length=length, v_max=v_max,
+                           speed_limit=speed_limit, k_e=k_e, basin_grid=basin_grid, basin_extent=basin_extent, t_final=t_final,
                            rtol=rtol, atol=atol, ellipse=ellipse, chunk_size=chunk_size)
     chunks, report = run_chunks(job, store=store, resume=resume, executor=executor, retries=retries,
                                 progress=progress, desc="herdkit sweep")
@@ -430,5 +486,5 @@ def parameter_sweep(
             columns[c] = columns[c].astype(bool)
     columns["n_equilibria"] = columns["n_equilibria"].astype(np.int64)
     info = {"options": extra["opts"], "run": report.to_dict(), "seconds": time.perf_counter() - t0,
-            "executor": report.executor}
+            "executor": report.executor, "model": extra["model"].to_dict()}
     return SweepResult(axes=extra["axes"], columns=columns, info=info)
