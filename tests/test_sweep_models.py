@@ -13,12 +13,13 @@ from herdkit.cli import main
 from herdkit.model import Exponential, InversePower, Model, Pursuer, Repulsion, Saturated
 
 
-def leader_radius(speed, R=2.0, omega=2.0, k1=1.0, kappa=1.0):
-    """The leader's equilibrium typed out: the root of s(sqrt(rho^2 - r^2)) = omega r, rho = R e^{k1 (r - kappa)},
-    on the branch of the paper's worked example (brentq between 0.01 and 1.0, where h changes sign once)."""
+def leader_radius(speed, R=2.0, omega=2.0, k1=1.0, kappa=1.0, limit=np.inf):
+    """The leader's equilibrium typed out: the root of s(sqrt(rho^2 - r^2)) = Omega r, rho = R e^{k1 (r - kappa)},
+    Omega = min(omega, limit / rho) (the circling rate at rest), on the branch of the paper's worked example
+    (brentq between 0.01 and 1.0, where h changes sign once)."""
     def h(r):
         rho = R * np.exp(k1 * (r - kappa))
-        return speed(np.sqrt(rho * rho - r * r)) - omega * r
+        return speed(np.sqrt(rho * rho - r * r)) - min(omega, limit / rho) * r
     return brentq(h, 0.01, 1.0, xtol=1e-15)
 
 
@@ -45,7 +46,9 @@ def test_sweep_over_the_speed_limit_and_repulsion():
     res = hk.parameter_sweep(Model(), speed_limit="1.5,100")
     # a limit of 100 never binds near the equilibrium: the paper's r*; 1.5 binds: circling at v/rho
     assert res.columns["r_star"][1] == pytest.approx(leader_radius(lambda d: 1.0 / d**2), rel=1e-10)
-    assert res.columns["r_star"][0] > 0.6  # slower circling holds the evader farther out
+    # slower circling holds the evader farther out
+    assert res.columns["r_star"][0] == pytest.approx(leader_radius(lambda d: 1.0 / d**2, limit=1.5), rel=1e-10)
+    assert res.columns["r_star"][0] > res.columns["r_star"][1]
     rep = hk.parameter_sweep(Model(repulsion=Repulsion(0.01, 2.0, 0.3)), k_e="0.01,0.02")
     assert rep.swept == ["k_e"] and np.all(np.isfinite(rep.columns["r_star"]))  # a lone leader feels no repulsion
     assert rep.columns["r_star"][0] == rep.columns["r_star"][1]
