@@ -66,15 +66,17 @@ def _limit_circles(traj) -> list[tuple[str, float, str]]:
     """(name, radius, color) of the limit circles of the run's law, from herdkit.equilibria."""
     from .equilibria import equilibria
 
+    from .stability import stability
+
     p = traj.params
     out = []
     if p.is_circle_law:
-        eqs = {e.label: e for e in equilibria(p)}
         out.append(("pursuer circle R", p.R, "tab:green"))
-        if "r_s1" in eqs:
-            out.append(("unstable r_s1", eqs["r_s1"].r, "tab:red"))
-        if "r_s2" in eqs:
-            out.append(("stable r_s2", eqs["r_s2"].r, "tab:blue"))
+        for e in equilibria(p):  # the paper's r_s1 (a saddle) and r_s2 (stable); any model's by their kinds
+            kind = stability(p, e).kind
+            name = e.label or ("stable" if kind == "stable" else kind)
+            out.append((f"{kind} {e.label}" if e.label else f"{name} r = {e.r:.3g}", e.r,
+                        "tab:blue" if kind == "stable" else "tab:red"))
     else:
         eqs = equilibria(p, kappa=traj.kappa)
         if eqs:
@@ -171,7 +173,7 @@ def animate_trajectory(
     (phead,) = ax.plot([], [], "s", color="tab:blue", ms=7, label="pursuer", zorder=6)
     title = ax.set_title("")
     ax.legend(loc="upper right", fontsize="x-small")
-    law = "circle law" if traj.params.is_circle_law else f"k1 = {traj.params.k1:g}"
+    law = "circle law" if traj.model.is_circle_law else f"k1 = {traj.model.k1:g}"
     frame_name = "inertial xy frame" if frame == "xy" else "rotating uv frame"
 
     def draw(i: int) -> None:
@@ -181,7 +183,7 @@ def animate_trajectory(
         heads.set_offsets(ev[i])
         ptrail.set_data(pp[lo:i + 1, 0], pp[lo:i + 1, 1])
         phead.set_data([pp[i, 0]], [pp[i, 1]])
-        title.set_text(f"{law}, ω = {traj.params.omega:g}, {frame_name}: t = {t[i]:.2f}")
+        title.set_text(f"{law}, ω = {traj.model.omega:g}, {frame_name}: t = {t[i]:.2f}")
 
     if suffix == ".gif":
         writer = animation.PillowWriter(fps=fps)

@@ -121,9 +121,9 @@ def plot_trajectory(traj, frame: str = "xy", ax=None, *, max_paths: int = 200, t
     xl, yl = _FRAME_LABELS[frame]
     ax.set_xlabel(xl)
     ax.set_ylabel(yl)
-    p = traj.params
-    law = "circle law" if p.is_circle_law else f"spiral law, k1={p.k1:g}"
-    ax.set_title(title or f"{law}: k={p.k:g}, omega={p.omega:g}, R={p.R:g}; {traj.status.value}")
+    from .model import law_text
+
+    ax.set_title(title or f"{law_text(traj.model)}; {traj.status.value}", fontsize=None if traj.model.is_paper else "small")
     ax.legend(loc="best", fontsize="small")
     return fig
 

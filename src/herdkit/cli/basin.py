@@ -110,7 +110,9 @@ def _finish(res, args: argparse.Namespace, n: int) -> int:
     else:
         w = sys.stdout.write
         p = res.params
-        w(f"herdkit basin: {res.case} case, k = {p.k:g}, omega = {p.omega:g}, R = {p.R:g}, k1 = {p.k1:g}"
+        from ..model import law_text
+
+        w(f"herdkit basin: {res.case} case, {law_text(p)}"
           + (f", kappa = {res.kappa:g}, psi0 = {res.psi0:g}" if res.case == "follower" else "") + "\n")
         w(f"  {n} x {n} cell centres over {list(res.extent)}, t_final = {res.t_final:g}\n")
         w(f"  basin fraction = {res.fraction:.6g}, area = {res.area:.6g} (label {res.basin_label})\n")

@@ -13,7 +13,7 @@ herdkit takes either. Defaults (the paper's worked example) are defined here onc
 
 from ._formulas import FEEDBACK_FARTHEST, FEEDBACK_INITIAL_FARTHEST
 from ._laws import LAWS, CustomLaw, EvaderLaw, Exponential, InversePower, Saturated, law_from_dict
-from ._model import FEEDBACKS, Model, Pursuer, Repulsion, as_model, load_model
+from ._model import FEEDBACKS, Model, Pursuer, Repulsion, as_model, law_text, load_model
 from ._params import (
     DEFAULT_KAPPA,
     MAX_GAIN_LENGTH,
@@ -45,6 +45,7 @@ __all__ = [
     "FEEDBACK_INITIAL_FARTHEST",
     "FEEDBACK_FARTHEST",
     "as_model",
+    "law_text",
     "load_model",
     "law_from_dict",
     "HerdingParams",

@@ -25,7 +25,7 @@ from . import _formulas as F
 from ._laws import CustomLaw, EvaderLaw, InversePower, law_from_dict
 from ._params import HerdingParams
 
-__all__ = ["Pursuer", "Repulsion", "Model", "as_model", "FEEDBACKS", "load_model"]
+__all__ = ["Pursuer", "Repulsion", "Model", "as_model", "FEEDBACKS", "load_model", "law_text"]
 
 Array = NDArray[np.float64]
 
@@ -376,6 +376,16 @@ class Model:
         if self.is_circle_law:
             return False
         return self.pursuer.feedback == "farthest" or i == leader
+
+
+def law_text(obj: Any) -> str:
+    """A short description for titles and reports: the paper's four numbers, or the model's own description."""
+    model = as_model(obj)
+    if model.is_paper:
+        p = model.params
+        law = "circle law" if p.is_circle_law else f"spiral law, k1={p.k1:g}"
+        return f"{law}: k={p.k:g}, omega={p.omega:g}, R={p.R:g}"
+    return model.describe()
 
 
 def as_model(obj: Any, *, name: str = "params") -> Model:

@@ -54,7 +54,8 @@ def plot_roa(*, params, ellipse=None, exact=None, pi_roa_radius=None, rotations:
     ax.set_aspect("equal")
     ax.set_xlabel("u")
     ax.set_ylabel("v")
-    law = "circle law" if params.is_circle_law else f"spiral law, k1={params.k1:g}"
-    ax.set_title(title or f"{law}: k={params.k:g}, omega={params.omega:g}, R={params.R:g}")
+    from ..model import law_text
+
+    ax.set_title(title or law_text(params), fontsize="small")
     ax.legend(loc="best", fontsize="x-small")
     return fig
