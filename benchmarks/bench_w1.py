@@ -28,7 +28,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import herdkit as hk
-from herdkit.dynamics import pursuer_radius_kernel, uv_velocity_kernel
+from herdkit.model import _formulas as F
 
 P = hk.HerdingParams(k=1.0, omega=2.0, R=2.0, k1=1.0)
 LEADER = (1.0, 0.0)
@@ -36,10 +36,16 @@ EXTENT = (-2.0, 2.0, -2.0, 2.0)
 T_FINAL = 100.0
 
 
+def _velocity(u, v, rp):
+    """(u̇, v̇) of one evader in the frame turning with the pursuer, from the model's formulas (k/d², θ̇ = ω)."""
+    f = F.speed_over_distance(F.LAW_INVERSE_POWER, P.k, 2.0, 0.0, (u - rp) ** 2 + v * v)
+    return F.uv_velocity(u, v, rp, f, P.omega)
+
+
 def pair_rhs(t, y):
-    rp = pursuer_radius_kernel(math.hypot(y[0], y[1]), P.R, P.k1, 1.0)
-    a = uv_velocity_kernel(y[0], y[1], rp, P.k, P.omega)
-    b = uv_velocity_kernel(y[2], y[3], rp, P.k, P.omega)
+    rp = F.pursuer_radius(math.hypot(y[0], y[1]), P.R, P.k1, 1.0)
+    a = _velocity(y[0], y[1], rp)
+    b = _velocity(y[2], y[3], rp)
     return [a[0], a[1], b[0], b[1]]
 
 
@@ -50,7 +56,7 @@ def scipy_label(point, targets, rtol, atol):
     for j, t in enumerate(targets):
         if t["stable"] and math.hypot(y[0] - t["u"], y[1] - t["v"]) < 2e-3:
             return j, sol.nfev
-    rp_end = pursuer_radius_kernel(math.hypot(*sol.y[:2, -1]), P.R, P.k1, 1.0)
+    rp_end = F.pursuer_radius(math.hypot(*sol.y[:2, -1]), P.R, P.k1, 1.0)
     if math.hypot(*y) > rp_end:
         return -2, sol.nfev  # outside the pursuer's orbit at t_final
     return -1, sol.nfev

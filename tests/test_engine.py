@@ -503,3 +503,59 @@ def test_farthest_labels_equal_simulate_reference():
             assert lab == UNDECIDED, (pt, d)
         seen.add(int(lab))
     assert seen == {0, UNDECIDED}
+
+
+# ----------------------------------------------------------------- the on-disk cache follows every inlined source
+
+_CACHE_PROBE = r"""
+import json, math
+import numpy as np
+from herdkit.engine import _kernels as K
+rec = np.zeros(1, dtype=K.MODEL_DTYPE)
+rec["mode"] = K.MODE_FIXED
+rec["a"], rec["b"] = 1.0, 2.0
+rec["R"] = rec["omega"] = rec["rp_fixed"] = rec["dt"] = rec["inv_dt"] = 1.0
+rec["limit"] = math.inf
+K.field_at(0.0, 0.5, 0.0, 1.0, rec[0], np.zeros((1, 4)))
+st = K.field_at.stats
+print(json.dumps({"dir": st.cache_path, "hits": sum(st.cache_hits.values()), "misses": sum(st.cache_misses.values())}))
+"""
+
+
+def test_a_changed_source_stamp_rebuilds_the_kernel_cache(tmp_path):
+    """Numba checks only the timestamp of the file defining a cached function; the kernels inline
+    model/_formulas.py and _rk.py too. The engine stamps the hash of every inlined source beside the cache
+    and clears the kernels' cache files when it differs. Here the stamp is changed (no source is edited) and
+    the next process must compile afresh, the one after it load from the rebuilt cache."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from herdkit.engine import _cache
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+
+    def probe():
+        out = subprocess.run([sys.executable, "-c", _CACHE_PROBE], env=env, capture_output=True, text=True,
+                             timeout=300)
+        assert out.returncode == 0, out.stderr[-2000:]
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+    first = probe()
+    cache_dir = Path(first["dir"])
+    assert str(cache_dir).startswith(str(tmp_path))
+    assert first["misses"] == 1 and first["hits"] == 0
+    stamp = _cache.stamp_path(cache_dir, "_kernels")
+    digest = stamp.read_text().strip()
+    assert digest == _cache.source_hash(K.INLINED_SOURCES)
+    assert probe() == dict(first, hits=1, misses=0)  # loaded from the cache
+    files = sorted(p.name for p in cache_dir.glob("_kernels.field_at-*"))
+    assert files and any(f.endswith(".nbc") for f in files)
+    stamp.write_text("0" * 64 + "\n")  # as after an edit of _formulas.py alone
+    assert probe()["misses"] == 1  # the stale cache was removed and the kernel compiled again
+    assert stamp.read_text().strip() == digest
+    assert probe()["hits"] == 1
+    # the stamp covers the sources the kernels inline
+    names = {Path(p).name for p in K.INLINED_SOURCES}
+    assert {"_kernels.py", "_rk.py", "_formulas.py"} <= names

@@ -43,6 +43,7 @@ import numba
 import numpy as np
 
 from ..model import _formulas as F
+from . import _rk as _rk_module
 from ._rk import A, B, C, E3, E5, ERROR_EXPONENT, MAX_FACTOR, MIN_FACTOR, N_STAGES, SAFETY
 
 # Set by herdkit.engine._instances before this source is executed as a custom-law instance.
@@ -1006,3 +1007,15 @@ def batch_outputs_lanes(u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, mo
         outputs_block(a, b, u0, v0, kappa, t_out, t_valid, rtol, atol, max_steps, model[0], tab, collide_d, escape_radius,
                       out[:, a:b, :], out_status[a:b], out_tev[a:b], out_tesc[a:b], out_steps[a:b], out_rhs[a:b])
 
+
+
+# --------------------------------------------------------------------------- cache staleness
+
+INLINED_SOURCES = (__file__, _rk_module.__file__, F.__file__)
+"""The sources compiled into this module's cached kernels (see :mod:`herdkit.engine._cache`)."""
+
+if _CACHE:
+    from ._cache import refresh as _refresh_cache
+
+    # before any kernel is compiled or loaded: drop cache files compiled from other sources
+    _refresh_cache(field_at._cache._cache_path, "_kernels", INLINED_SOURCES)
