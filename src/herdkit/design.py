@@ -194,7 +194,7 @@ def _model_design(given: Params, model: Model, eps: float, kappa: float | None) 
         raise ValueError(
             f"`radius` = {eps:g} is unreachable with the speed limit {limit:g}: holding an evader there needs the "
             f"pursuer to circle at s(d)/radius = {omega:.6g}, but at its radius {rho:.6g} the limit allows at most "
-            f"{limit / rho:.6g}; choose a larger radius or a larger speed_limit."
+            f"{limit / rho:.6g}; choose a larger radius or a larger `speed_limit`."
         )
     designed = model.with_(omega=omega)
     eq = Equilibrium.at(eps, rho)

@@ -104,7 +104,7 @@ def _finish(res, args: argparse.Namespace, n: int) -> int:
         save_figure(res.plot(), args.plot)
     if args.json:
         s = res.summary()
-        emit_json({k: s[k] for k in ("case", "params", "kappa", "psi0", "grid", "extent", "t_final", "basin_label",
+        emit_json({k: s[k] for k in ("case", "params", "model", "kappa", "psi0", "grid", "extent", "t_final", "basin_label",
                                      "fraction", "area", "counts", "seconds", "equilibria",
                                      "mean_rhs_per_trajectory")})
     else:

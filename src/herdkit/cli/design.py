@@ -50,6 +50,9 @@ def run(args: argparse.Namespace) -> int:
     kappa = kappa_of(np.array(args.evader, dtype=float)) if args.evader else kappa_from_args(args)
     out: dict = {}
     if args.rate is not None:
+        if not getattr(params, "is_paper", True):
+            raise ValueError("`--rate` is the paper's closed form (the circle law with speed k/d^2, no speed limit "
+                             "or repulsion); drop `--rate` to design omega for this model.")
         if not params.is_circle_law:
             raise ValueError(f"`--rate` applies to the circle law only: add --k1 0 (the default k1 = {args.k1:g} is the spiral law).")
         if given(args, "--R"):

@@ -65,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
     from ..roa import manifold
 
     params = law_from_args(args)
+    args.model_used = params
     spiral = not params.is_circle_law
     if args.method == "grid" and args.kappa is not None:
         raise ValueError("`--method grid` takes kappa = each grid point's own radius (the brute-force S); drop `--kappa`.")
@@ -88,7 +89,10 @@ def run(args: argparse.Namespace) -> int:
     if args.plot is not None:
         check_writable(args.plot, argument="--plot", suffixes=PLOT_SUFFIXES)
 
-    out: dict = {"method": args.method, "params": params.to_dict(), "kappa": args.kappa}
+    from ..model import as_model
+
+    out: dict = {"method": args.method, "params": params.to_dict(), "model": as_model(params).to_dict(),
+                 "kappa": args.kappa}
     plot_kw: dict = {"params": params}
     if args.method == "lyapunov" and args.sweep is not None:
         sweep = lyap.kappa_sweep(params, n=args.sweep)
@@ -156,9 +160,11 @@ def run(args: argparse.Namespace) -> int:
 
 def _print_human(out: dict, args) -> None:
     w = sys.stdout.write
-    p = out["params"]
-    law = "circle law" if p["k1"] == 0 else f"spiral law (k1 = {p['k1']:g}), kappa = {out.get('kappa')}"
-    w(f"herdkit roa --method {out['method']}: {law}, k = {p['k']:g}, omega = {p['omega']:g}, R = {p['R']:g}\n")
+    from ..model import law_text
+
+    model = args.model_used
+    kappa = "" if model.is_circle_law or out.get("kappa") is None else f", kappa = {out['kappa']:g}"
+    w(f"herdkit roa --method {out['method']}: {law_text(model)}{kappa}\n")
     for key in ("area", "verified", "worst_margin", "fixed_shape_area", "pi_roa_radius", "closed", "fraction", "all_verified"):
         if key in out and out[key] is not None:
             w(f"  {key}: {out[key]}\n")
