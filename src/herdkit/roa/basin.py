@@ -419,6 +419,20 @@ def basin_setup(params: HerdingParams, case: str, *, kappa, psi0, x, y, common: 
     return out
 
 
+def label_points(params, case: str, setup: dict, pts: np.ndarray, options: dict):
+    """Label the starts ``pts`` of one basin map with the engine: the one place that maps a case to its
+    labelling (:func:`basin` and the tiled ``herdkit.sweep.run_basin`` both call it). ``setup`` is
+    :func:`basin_setup`'s; ``options`` the engine's (t_final, tolerances, distances, workers, progress)."""
+    from ..engine import labels as L
+
+    if case == "circle":
+        return L.label_circle(params, pts, targets=setup["guesses"], **options)
+    if case == "farthest":
+        return L.label_leaders(params, pts, **options)
+    return L.label_followers(params, setup["table"], pts, targets=setup["guesses"],
+                             escape_radius=setup["escape_radius"], **options)
+
+
 def basin(
     params: HerdingParams | None = None,
     case: str = "follower",
@@ -501,14 +515,7 @@ def basin(
     if setup["basin_note"]:
         info["basin_note"] = setup["basin_note"]
     with reporter(progress, total=n * n, unit="traj", desc=f"herdkit basin ({case})") as bar:
-        run = dict(common, workers=workers, progress=bar.update)
-        if case == "circle":
-            res = L.label_circle(params, pts, targets=setup["guesses"], **run)
-        elif case == "farthest":
-            res = L.label_leaders(params, pts, **run)
-        else:
-            res = L.label_followers(params, setup["table"], pts, targets=setup["guesses"],
-                                    escape_radius=setup["escape_radius"], **run)
+        res = label_points(params, case, setup, pts, dict(common, workers=workers, progress=bar.update))
     seconds = time.perf_counter() - t0
     eq_dicts = [t.to_dict() for t in res.targets] if case != "farthest" else setup["equilibria"]
     shape = (n, n)

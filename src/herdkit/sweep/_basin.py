@@ -17,6 +17,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..model import Model
 from ..params import HerdingParams
 from ._run import ChunkJob, run_chunks
 
@@ -32,7 +33,7 @@ _DTYPES = {"labels": np.int32, "times": np.float64, "status": np.int8, "n_steps"
 
 @dataclass
 class _BasinContext:
-    params: HerdingParams
+    params: HerdingParams | Model
     case: str
     x: np.ndarray
     y: np.ndarray
@@ -43,14 +44,10 @@ class _BasinContext:
 
 
 def _label(ctx: _BasinContext, pts: np.ndarray, threads: int | None):
-    from ..engine import labels as L
+    from ..roa.basin import label_points
 
-    common = dict(ctx.common, workers=threads)
-    if ctx.case == "circle":
-        return L.label_circle(ctx.params, pts, targets=ctx.guesses, **common)
-    if ctx.case == "farthest":
-        return L.label_leaders(ctx.params, pts, **common)
-    return L.label_followers(ctx.params, ctx.table, pts, targets=ctx.guesses, escape_radius=ctx.escape_radius, **common)
+    setup = {"guesses": ctx.guesses, "table": ctx.table, "escape_radius": ctx.escape_radius}
+    return label_points(ctx.params, ctx.case, setup, pts, dict(ctx.common, workers=threads))
 
 
 def _basin_tile(ctx: _BasinContext, item: dict, threads: int | None) -> dict:
