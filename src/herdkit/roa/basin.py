@@ -501,7 +501,6 @@ def basin(
     )
     delta = check_collision_distance(params, collision_distance)
 
-    from ..engine import labels as L
     from ..engine.batch import available_workers
 
     x, y = cell_centres(ext, n)
