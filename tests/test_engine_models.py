@@ -481,10 +481,11 @@ def test_followers_of_a_coupled_model_are_refused():
         with pytest.raises(ValueError, match="needs the coupled engine") as exc:
             label_followers(model, table, [[0.2, 0.1]], targets=(), t_final=5.0)
         assert str(exc.value).count(". ") == 0  # one sentence
-        with pytest.raises(ValueError, match="needs the coupled engine"):
-            simulate_flock(model, [[0.5, 0.0], [0.1, 0.2]], 5.0)
+        # a flock of them is one coupled system (tests/test_engine_coupled.py)
+        assert simulate_flock(model, [[0.5, 0.0], [0.1, 0.2]], 5.0).info["coupled"]
     # one evader couples with nobody
-    assert simulate_flock(farthest, [[0.5, 0.0]], 5.0).status[0] == 3
+    lone = simulate_flock(farthest, [[0.5, 0.0]], 5.0)
+    assert lone.status[0] == 3 and not lone.info.get("coupled")
 
 
 def test_a_custom_law_that_cannot_compile_is_refused():

@@ -27,9 +27,10 @@ import numpy as np
 from ..model import _formulas as F
 from . import _kernels as _builtin
 
-__all__ = ["kernels_for", "custom_instances"]
+__all__ = ["kernels_for", "coupled_for", "custom_instances"]
 
 _INSTANCES: dict = {}
+_COUPLED: dict = {}
 _LOCK = threading.Lock()
 _COUNTER = itertools.count(1)
 
@@ -44,6 +45,30 @@ def kernels_for(model) -> ModuleType:
         if mod is None:
             mod = _load(law)
             _INSTANCES[law] = mod
+    return mod
+
+
+def coupled_for(model) -> ModuleType:
+    """The coupled-flock kernels (:mod:`herdkit.engine._coupled`) bound to ``model``'s law: the built-in module,
+    or, for a custom law, a second execution of its source with that law's kernels instance injected as
+    ``_KERNELS`` (uncached; compiled on first use, about 10 s)."""
+    from . import _coupled as builtin_coupled
+
+    law = model.evader
+    if law.code != F.LAW_CUSTOM:
+        return builtin_coupled
+    kernels = kernels_for(model)
+    with _LOCK:
+        mod = _COUPLED.get(law)
+        if mod is None:
+            name = f"{builtin_coupled.__name__}_custom{next(_COUNTER)}"
+            spec = importlib.util.spec_from_file_location(name, builtin_coupled.__file__)
+            if spec is None or spec.loader is None:  # pragma: no cover - the source ships with the package
+                raise RuntimeError("the engine's coupled kernels source cannot be found for a custom law.")
+            mod = importlib.util.module_from_spec(spec)
+            mod._KERNELS = kernels
+            spec.loader.exec_module(mod)
+            _COUPLED[law] = mod
     return mod
 
 

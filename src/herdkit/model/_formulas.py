@@ -121,4 +121,14 @@ def repulsion_over_distance(k_e, q, cutoff, d2):
     """
     inside = d2 < cutoff * cutoff  # a bool: 0 or 1 in the product (arrays and compiled scalars alike)
     d2s = np.maximum(d2, 1e-300)
-    return inside * (k_e * (d2s ** (-0.5 * q) - cutoff ** (-q)) / np.sqrt(d2s))
+    if q == 2.0:  # d^-q: exact products for q = 1, 2, 3, 4 (a power costs more than the rest of the pair)
+        dq = 1.0 / d2s
+    elif q == 1.0:
+        dq = 1.0 / np.sqrt(d2s)
+    elif q == 3.0:
+        dq = 1.0 / (d2s * np.sqrt(d2s))
+    elif q == 4.0:
+        dq = 1.0 / (d2s * d2s)
+    else:
+        dq = d2s ** (-0.5 * q)
+    return inside * (k_e * (dq - cutoff ** (-q)) / np.sqrt(d2s))
