@@ -21,6 +21,7 @@ __all__ = [
     "nonnegative_real",
     "integer",
     "add_law_arguments",
+    "add_model_arguments",
     "add_kappa_argument",
     "given",
     "kappa_from_args",
@@ -141,18 +142,28 @@ def add_law_arguments(parser: argparse.ArgumentParser, *, omega: bool = True) ->
     g.add_argument("--R", type=positive_real, default=d["R"], help=f"initial pursuer radius R > 0 (default {d['R']:g})")
     g.add_argument("--k1", type=nonnegative_real, default=d["k1"],
                    help=f"spiral feedback gain k1 >= 0; 0 is the circle law (default {d['k1']:g}, the spiral law)")
-    m = parser.add_argument_group("model (defaults: the paper's: speed k/d^2, feedback from the initially farthest evader)")
-    m.add_argument("--evader-law", choices=tuple(l for l in LAWS if l != "custom"), default="inverse-power",
+    add_model_arguments(parser)
+
+
+def add_model_arguments(parser: argparse.ArgumentParser, *, law_parameters: bool = True,
+                        title: str = "model (defaults: the paper's: speed k/d^2, feedback from the initially farthest "
+                                      "evader)") -> None:
+    """--evader-law, --feedback, --repulsion, --model (and --p, --length, --v-max, --speed-limit unless
+    ``law_parameters=False``: a sweep takes those as grids)."""
+    m = parser.add_argument_group(title)
+    m.add_argument("--evader-law", choices=tuple(name for name in LAWS if name != "custom"), default="inverse-power",
                    help="evader speed s(d): inverse-power k/d^p, exponential k exp(-d/length), saturated "
                         "v_max tanh(k/(v_max d^p)) (default inverse-power)")
-    m.add_argument("--p", type=positive_real, default=None, help="exponent p of inverse-power and saturated (default 2)")
-    m.add_argument("--length", type=positive_real, default=None, help="decay length of exponential (default 1)")
-    m.add_argument("--v-max", type=positive_real, default=None, help="top speed of saturated (default 1)")
+    if law_parameters:
+        m.add_argument("--p", type=positive_real, default=None, help="exponent p of inverse-power and saturated (default 2)")
+        m.add_argument("--length", type=positive_real, default=None, help="decay length of exponential (default 1)")
+        m.add_argument("--v-max", type=positive_real, default=None, help="top speed of saturated (default 1)")
     m.add_argument("--feedback", choices=tuple(FEEDBACKS), default="initial-farthest",
                    help="the pursuer's radius follows the evader farthest at t = 0 (the paper) or the one farthest now "
                         "(default initial-farthest)")
-    m.add_argument("--speed-limit", type=positive_real, default=None, metavar="V",
-                   help="the pursuer's top speed; while it binds the pursuer circles slower (default none)")
+    if law_parameters:
+        m.add_argument("--speed-limit", type=positive_real, default=None, metavar="V",
+                       help="the pursuer's top speed; while it binds the pursuer circles slower (default none)")
     m.add_argument("--repulsion", type=triple, default=None, metavar="K_E,Q,CUTOFF",
                    help="evaders repel each other with speed k_e (1/d^q - 1/cutoff^q) within cutoff (default none)")
     m.add_argument("--model", type=Path, default=None, metavar="FILE.toml",

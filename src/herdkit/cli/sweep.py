@@ -13,7 +13,7 @@ from pathlib import Path
 
 from .._io import check_path_name, check_writable
 from ..params import DEFAULT_KAPPA, PAPER_EXAMPLE
-from ._common import emit_json, given, positive_int, positive_real, real, triple
+from ._common import add_model_arguments, emit_json, given, positive_int, positive_real, real
 
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
 GRID_HELP = "a value, a comma list (1,2,4) or START:STOP:N (N points, linspace)"
@@ -133,15 +133,7 @@ def register(sub) -> None:
                         ("v-max", "top speed of saturated"), ("speed-limit", "the pursuer's speed limit"),
                         ("k-e", "repulsion strength (needs --repulsion)")):
         g.add_argument(f"--{name}", default=None, metavar="GRID", help=f"{help_} (default: the base model's)")
-    m = p.add_argument_group("base model (defaults: the paper's)")
-    m.add_argument("--evader-law", choices=("inverse-power", "exponential", "saturated"), default="inverse-power",
-                   help="evader speed law (default inverse-power, p = 2)")
-    m.add_argument("--feedback", choices=("initial-farthest", "farthest"), default="initial-farthest",
-                   help="the pursuer follows the evader farthest at t = 0 (the paper) or now (default initial-farthest)")
-    m.add_argument("--repulsion", type=triple, default=None, metavar="K_E,Q,CUTOFF",
-                   help="evader-evader repulsion of the base model (default none)")
-    m.add_argument("--model", type=Path, default=None, metavar="FILE.toml",
-                   help="the base model from a TOML file (replaces --evader-law, --feedback, --repulsion)")
+    add_model_arguments(p, law_parameters=False, title="base model (defaults: the paper's; the grids above set the rest)")
     q = p.add_argument_group("what to compute")
     q.add_argument("--basin-grid", type=positive_int, default=None, metavar="N",
                    help="also the basin fraction and area on an N x N grid (follower set with the leader at (kappa, 0); "
