@@ -131,7 +131,15 @@ ST_LEADER_LOST = 6
 IW_KEY, IW_ORDER, IW_CSTART, IW_CKEY, IW_TMP = 0, 1, 2, 3, 4
 IW_ROWS = 5
 FW_R, FW_SU, FW_SV = 0, 1, 2
-FW_ROWS = 3
+FW_BUF = 3
+"""fw[FW_BUF + 2b], fw[FW_BUF + 2b + 1]: the repulsion block b accumulates (u, v), by sorted position."""
+BLOCKS = 8
+"""The occupied cells are swept in BLOCKS consecutive blocks of about n/BLOCKS evaders, each into its own
+buffers, summed in block order: the result does not depend on the number of threads or their schedule."""
+FW_ROWS = FW_BUF + 2 * BLOCKS
+CHUNKS = 64
+"""Parallel loops over evaders run over CHUNKS consecutive chunks, handed to the threads one at a time (the
+coupled run sets Numba's parallel chunk size to 1)."""
 # scalars of the last evaluation (sc): r_p, ṙ_p, θ̇, feedback index
 SC_RP, SC_RPDOT, SC_RATE, SC_IDX = 0, 1, 2, 3
 
@@ -249,6 +257,56 @@ def pair_sum(x, y, su, sv, lo, hi, k_e, q, cutoff, c2):
     return ax, ay
 
 
+@numba.njit(cache=_CACHE, nogil=True, error_model="numpy", fastmath={"reassoc"})
+def pair_scatter(x, y, su, sv, lo, hi, bu, bv, k_e, q, cutoff):
+    """Newton's third law over j in [lo, hi): returns Σ_j g (x − su[j], y − sv[j]) for the evader at (x, y)
+    and subtracts each term from (bu[j], bv[j]), the partner's buffers (see :func:`pair_sum`)."""
+    ax = 0.0
+    ay = 0.0
+    for j in range(lo, hi):
+        dx = x - su[j]
+        dy = y - sv[j]
+        d2 = dx * dx + dy * dy
+        g = _repulsion(k_e, q, cutoff, d2)
+        gx = g * dx
+        gy = g * dy
+        ax += gx
+        ay += gy
+        bu[j] -= gx
+        bv[j] -= gy
+    return ax, ay
+
+
+@_ijit
+def sweep_block(b, nblocks, nc, n_near, n_far, sk, su, sv, cstart, ckey, fw, k_e, q, cutoff):
+    """The repulsion of the cells of block b by half shells: each pair once, from the cell of the lower key
+    (own cell j > k, the cell above, the three cells of the next column), into block b's buffers."""
+    bu = fw[FW_BUF + 2 * b]
+    bv = fw[FW_BUF + 2 * b + 1]
+    for k in range(n_near + n_far):
+        bu[k] = 0.0
+        bv[k] = 0.0
+    # the block's cells: those starting in [b n_near / nblocks, (b + 1) n_near / nblocks)
+    q0 = lower_bound(cstart, 0, nc, (b * n_near + nblocks - 1) // nblocks)
+    q1 = lower_bound(cstart, 0, nc, ((b + 1) * n_near + nblocks - 1) // nblocks)
+    for qq in range(q0, q1):
+        key = ckey[qq]
+        X = key >> CELL_BITS
+        Y = key - (X << CELL_BITS)
+        k0 = cstart[qq]
+        k1 = cstart[qq + 1]
+        e1 = lower_bound(sk, k1, n_near, (X << CELL_BITS) + Y + 2)  # own cell and the one above
+        lo2 = lower_bound(sk, e1, n_near, ((X + 1) << CELL_BITS) + Y - 1)
+        hi2 = lower_bound(sk, lo2, n_near, ((X + 1) << CELL_BITS) + Y + 2)
+        for k in range(k0, k1):
+            x = su[k]
+            y = sv[k]
+            a1, b1 = pair_scatter(x, y, su, sv, k + 1, e1, bu, bv, k_e, q, cutoff)
+            a2, b2 = pair_scatter(x, y, su, sv, lo2, hi2, bu, bv, k_e, q, cutoff)
+            bu[k] += a1 + a2
+            bv[k] += b1 + b2
+
+
 @_ijit
 def exact_one(i, y, n, k_e, q, cutoff, active):
     """The repulsion on evader i from every other active evader (exact)."""
@@ -323,10 +381,12 @@ def build_cells(ys, n, par, iw, fw):
     su = fw[FW_SU, :n]
     sv = fw[FW_SV, :n]
     if par != 0:
-        for k in numba.prange(n_near + n_far):
-            i = order[k]
-            su[k] = ys[i]
-            sv[k] = ys[n + i]
+        nk = n_near + n_far
+        for ch in numba.prange(CHUNKS):
+            for k in range(ch * nk // CHUNKS, (ch + 1) * nk // CHUNKS):
+                i = order[k]
+                su[k] = ys[i]
+                sv[k] = ys[n + i]
     else:
         for k in range(n_near + n_far):
             i = order[k]
@@ -367,8 +427,9 @@ def evaluate(y, K, coef, ns, h, ys, fout, marr, carr, active, iw, fw, sc):
     keys = iw[IW_KEY, :n]
     # phase 1: stage states, radii, cell keys (per evader)
     if par != 0:
-        for i in numba.prange(n):
-            _stage_one(i, n, y, K, coef, ns, h, ys, r, keys, cells, hcell, active)
+        for ch in numba.prange(CHUNKS):
+            for i in range(ch * n // CHUNKS, (ch + 1) * n // CHUNKS):
+                _stage_one(i, n, y, K, coef, ns, h, ys, r, keys, cells, hcell, active)
     else:
         for i in range(n):
             _stage_one(i, n, y, K, coef, ns, h, ys, r, keys, cells, hcell, active)
@@ -438,17 +499,23 @@ def evaluate(y, K, coef, ns, h, ys, fout, marr, carr, active, iw, fw, sc):
                 fout[i] = 0.0
                 fout[n + i] = 0.0
         if par != 0:
-            for q in numba.prange(nc + n_far):
-                _cell_velocities(q, nc, n, ys, fout, sk, su, sv, n_near, n_far, ordr, cstart, ckey, rp, rate, marr,
-                                 hcell, k_e, qe, cutoff, active)
+            for b in numba.prange(BLOCKS):
+                sweep_block(b, BLOCKS, nc, n_near, n_far, sk, su, sv, cstart, ckey, fw, k_e, qe, cutoff)
+            nk = n_near + n_far
+            for ch in numba.prange(CHUNKS):
+                for k in range(ch * nk // CHUNKS, (ch + 1) * nk // CHUNKS):
+                    _gather_velocity(k, n, n_near, n_far, ys, fout, su, sv, ordr, fw, rp, rate, marr, k_e, qe,
+                                     cutoff, active)
         else:
-            for q in range(nc + n_far):
-                _cell_velocities(q, nc, n, ys, fout, sk, su, sv, n_near, n_far, ordr, cstart, ckey, rp, rate, marr,
-                                 hcell, k_e, qe, cutoff, active)
+            for b in range(BLOCKS):
+                sweep_block(b, BLOCKS, nc, n_near, n_far, sk, su, sv, cstart, ckey, fw, k_e, qe, cutoff)
+            for k in range(n_near + n_far):
+                _gather_velocity(k, n, n_near, n_far, ys, fout, su, sv, ordr, fw, rp, rate, marr, k_e, qe, cutoff, active)
     else:
         if par != 0:
-            for i in numba.prange(n):
-                _one_velocity(i, n, ys, fout, rp, rate, marr, rep, k_e, qe, cutoff, active)
+            for ch in numba.prange(CHUNKS):
+                for i in range(ch * n // CHUNKS, (ch + 1) * n // CHUNKS):
+                    _one_velocity(i, n, ys, fout, rp, rate, marr, rep, k_e, qe, cutoff, active)
         else:
             for i in range(n):
                 _one_velocity(i, n, ys, fout, rp, rate, marr, rep, k_e, qe, cutoff, active)
@@ -474,6 +541,37 @@ def _stage_one(i, n, y, K, coef, ns, h, ys, r, keys, cells, hcell, active):
 
 
 @_ijit
+def _gather_velocity(k, n, n_near, n_far, ys, fout, su, sv, ordr, fw, rp, rate, marr, k_e, qe, cutoff, active):
+    """The evader at sorted position k: its law's velocity plus its repulsion: summed over the blocks' buffers
+    and the far evaders (a near evader), or exactly over every active evader (a far one)."""
+    i = ordr[k]
+    a = su[k]
+    b = sv[k]
+    du = a - rp
+    f = speed_factor(marr[0], du * du + b * b)
+    va, vb = _uv_velocity(a, b, rp, f, rate)
+    if k < n_near:
+        ax = 0.0
+        ay = 0.0
+        for bb in range(BLOCKS):
+            ax += fw[FW_BUF + 2 * bb, k]
+            ay += fw[FW_BUF + 2 * bb + 1, k]
+        c2 = cutoff * cutoff
+        for j in range(n_near, n_near + n_far):
+            ddx = a - su[j]
+            ddy = b - sv[j]
+            d2 = ddx * ddx + ddy * ddy
+            if d2 < c2:
+                g = _repulsion(k_e, qe, cutoff, d2)
+                ax += g * ddx
+                ay += g * ddy
+    else:
+        ax, ay = exact_one(i, ys, n, k_e, qe, cutoff, active)
+    fout[i] = va + ax
+    fout[n + i] = vb + ay
+
+
+@_ijit
 def _one_velocity(i, n, ys, fout, rp, rate, marr, rep, k_e, qe, cutoff, active):
     if active[i] == 0:
         fout[i] = 0.0
@@ -492,67 +590,13 @@ def _one_velocity(i, n, ys, fout, rp, rate, marr, rep, k_e, qe, cutoff, active):
     fout[n + i] = vb
 
 
-@_ijit
-def _cell_velocities(q, nc, n, ys, fout, sk, su, sv, n_near, n_far, ordr, cstart, ckey, rp, rate, marr, hcell, k_e,
-                     qe, cutoff, active):
-    """Velocities of the evaders of occupied cell q (q < nc), or of far evader q − nc (exact)."""
-    if q >= nc:
-        k = n_near + (q - nc)
-        i = ordr[k]
-        a = ys[i]
-        b = ys[n + i]
-        du = a - rp
-        f = speed_factor(marr[0], du * du + b * b)
-        va, vb = _uv_velocity(a, b, rp, f, rate)
-        qa, qb = exact_one(i, ys, n, k_e, qe, cutoff, active)
-        fout[i] = va + qa
-        fout[n + i] = vb + qb
-        return
-    key = ckey[q]
-    X = key >> CELL_BITS
-    Y = key - (X << CELL_BITS)
-    k0 = cstart[q]
-    k1 = cstart[q + 1]
-    c2 = cutoff * cutoff
-    lo0 = lower_bound(sk, 0, n_near, ((X - 1) << CELL_BITS) + Y - 1)
-    hi0 = lower_bound(sk, lo0, n_near, ((X - 1) << CELL_BITS) + Y + 2)
-    lo1 = lower_bound(sk, hi0, n_near, (X << CELL_BITS) + Y - 1)
-    hi1 = lower_bound(sk, lo1, n_near, (X << CELL_BITS) + Y + 2)
-    lo2 = lower_bound(sk, hi1, n_near, ((X + 1) << CELL_BITS) + Y - 1)
-    hi2 = lower_bound(sk, lo2, n_near, ((X + 1) << CELL_BITS) + Y + 2)
-    m = marr[0]
-    for k in range(k0, k1):
-        i = ordr[k]
-        a = su[k]
-        b = sv[k]
-        du = a - rp
-        f = speed_factor(m, du * du + b * b)
-        va, vb = _uv_velocity(a, b, rp, f, rate)
-        ax, ay = pair_sum(a, b, su, sv, lo0, hi0, k_e, qe, cutoff, c2)
-        a1, b1 = pair_sum(a, b, su, sv, lo1, k, k_e, qe, cutoff, c2)
-        a2, b2 = pair_sum(a, b, su, sv, k + 1, hi1, k_e, qe, cutoff, c2)
-        a3, b3 = pair_sum(a, b, su, sv, lo2, hi2, k_e, qe, cutoff, c2)
-        ax += a1 + a2 + a3
-        ay += b1 + b2 + b3
-        for j in range(n_near, n_near + n_far):
-            ddx = a - su[j]
-            ddy = b - sv[j]
-            d2 = ddx * ddx + ddy * ddy
-            if d2 < c2:
-                g = _repulsion(k_e, qe, cutoff, d2)
-                ax += g * ddx
-                ay += g * ddy
-        fout[i] = va + ax
-        fout[n + i] = vb + ay
-
-
 # --------------------------------------------------------------------------- repulsion probes (tests, benchmarks)
 
 
 @_pjit
 def repulsion_cells(y, carr, active, iw, fw, out):
-    """The repulsion velocity of every evader from the cell lists (out: (2n,)), whatever ``pair_max``.
-    Returns (near evaders, far evaders, occupied cells)."""
+    """The repulsion velocity of every evader from the cell lists as :func:`evaluate` sums it (out: (2n,)),
+    whatever ``pair_max``. Returns (near evaders, far evaders, occupied cells)."""
     c = carr[0]
     n = c.n
     hcell = c.cell
@@ -567,17 +611,34 @@ def repulsion_cells(y, carr, active, iw, fw, out):
     su = fw[FW_SU, :n]
     sv = fw[FW_SV, :n]
     ordr = iw[IW_ORDER, :n]
+    cstart = iw[IW_CSTART]
+    ckey = iw[IW_CKEY]
     for i in range(n):
         out[i] = 0.0
         out[n + i] = 0.0
+    for b in numba.prange(BLOCKS):
+        sweep_block(b, BLOCKS, nc, n_near, n_far, sk, su, sv, cstart, ckey, fw, k_e, qe, cutoff)
+    c2 = cutoff * cutoff
     for k in numba.prange(n_near + n_far):
         i = ordr[k]
         if k < n_near:
-            a, b = cells_one(su[k], sv[k], sk, su, sv, n_near, n_far, hcell, k_e, qe, cutoff, k)
+            ax = 0.0
+            ay = 0.0
+            for bb in range(BLOCKS):
+                ax += fw[FW_BUF + 2 * bb, k]
+                ay += fw[FW_BUF + 2 * bb + 1, k]
+            for j in range(n_near, n_near + n_far):
+                ddx = su[k] - su[j]
+                ddy = sv[k] - sv[j]
+                d2 = ddx * ddx + ddy * ddy
+                if d2 < c2:
+                    g = _repulsion(k_e, qe, cutoff, d2)
+                    ax += g * ddx
+                    ay += g * ddy
         else:
-            a, b = exact_one(i, y, n, k_e, qe, cutoff, active)
-        out[i] = a
-        out[n + i] = b
+            ax, ay = exact_one(i, y, n, k_e, qe, cutoff, active)
+        out[i] = ax
+        out[n + i] = ay
     return n_near, n_far, nc
 
 
@@ -601,36 +662,44 @@ def repulsion_exact(y, carr, active, out):
 # --------------------------------------------------------------------------- DOP853 over the vector
 
 
+@_ijit
+def _norm_chunk(ch, N, y, ynew, K, rtol, atol, part):
+    p5 = 0.0
+    p3 = 0.0
+    for k in range(ch * N // CHUNKS, (ch + 1) * N // CHUNKS):
+        sc = atol + max(abs(y[k]), abs(ynew[k])) * rtol
+        a = 0.0
+        b = 0.0
+        for j in range(N_STAGES + 1):
+            a += K[j, k] * E5[j]
+            b += K[j, k] * E3[j]
+        a /= sc
+        b /= sc
+        p5 += a * a
+        p3 += b * b
+    part[ch, 0] = p5
+    part[ch, 1] = p3
+
+
 @_pjit
 def error_norm(y, ynew, K, h, rtol, atol, par):
-    """SciPy's DOP853 error norm over all components (RMS of the scaled 5th- and 3rd-order estimates)."""
+    """SciPy's DOP853 error norm over all components (RMS of the scaled 5th- and 3rd-order estimates).
+
+    Summed by CHUNKS partial sums added in chunk order, serially or in parallel: the same norm, so the
+    same steps, whatever the threads."""
     N = y.shape[0]
+    part = np.zeros((CHUNKS, 2))
+    if par != 0:
+        for ch in numba.prange(CHUNKS):
+            _norm_chunk(ch, N, y, ynew, K, rtol, atol, part)
+    else:
+        for ch in range(CHUNKS):
+            _norm_chunk(ch, N, y, ynew, K, rtol, atol, part)
     e5 = 0.0
     e3 = 0.0
-    if par != 0:
-        for k in numba.prange(N):
-            sc = atol + max(abs(y[k]), abs(ynew[k])) * rtol
-            a = 0.0
-            b = 0.0
-            for j in range(N_STAGES + 1):
-                a += K[j, k] * E5[j]
-                b += K[j, k] * E3[j]
-            a /= sc
-            b /= sc
-            e5 += a * a
-            e3 += b * b
-    else:
-        for k in range(N):
-            sc = atol + max(abs(y[k]), abs(ynew[k])) * rtol
-            a = 0.0
-            b = 0.0
-            for j in range(N_STAGES + 1):
-                a += K[j, k] * E5[j]
-                b += K[j, k] * E3[j]
-            a /= sc
-            b /= sc
-            e5 += a * a
-            e3 += b * b
+    for ch in range(CHUNKS):
+        e5 += part[ch, 0]
+        e3 += part[ch, 1]
     if e5 == 0.0 and e3 == 0.0:
         return 0.0
     return abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * N)

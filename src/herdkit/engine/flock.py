@@ -19,6 +19,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -402,6 +403,7 @@ def _simulate_coupled(params, model: Model, flock: np.ndarray, t_out: np.ndarray
             uv = np.empty((t_out.size, stored.size, 2))
             mm = None
         with workers_context(workers) as threads:
+            numba.set_parallel_chunksize(1)  # the coupled kernels' parallel loops are over a few chunks each
             parallel = threads > 1 and n >= COUPLED_PARALLEL_MIN
             marr, carr = coupled_records(model, flock, kappa=kappa, leader=leader, parallel=parallel)
             counts[1] = kernels.start(y, f, float(t_out[-1]), rtol, atol, Kw, ys, f2, marr, carr, active, iw, fw, sc,
