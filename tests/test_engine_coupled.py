@@ -328,7 +328,20 @@ def inverse_square(d, k):
     return k / (d * d)
 
 
+def test_a_custom_law_gets_its_own_uncached_coupled_instance():
+    from herdkit.engine import _instances
+
+    law = CustomLaw(inverse_square, (KLAW,))
+    custom = Model(law, Pursuer(feedback="farthest"), REP)
+    mod = _instances.coupled_for(custom)
+    assert mod is not C and mod is _instances.coupled_for(Model(CustomLaw(inverse_square, (KLAW,)), repulsion=REP))
+    assert mod._KERNELS is _instances.kernels_for(custom) and mod.speed_factor is mod._KERNELS.speed_factor
+    assert not mod._CACHE and C._CACHE
+
+
+@pytest.mark.slow
 def test_a_custom_law_runs_through_its_own_coupled_instance():
+    """Slow: the custom law's coupled kernels compile in the process (about a minute on 2 cores)."""
     from herdkit.engine import _instances
 
     law = CustomLaw(inverse_square, (KLAW,))
