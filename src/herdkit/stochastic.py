@@ -333,18 +333,8 @@ def simulate_sde(
     if ratio > MAX_SDE_STEPS:
         raise ValueError(f"`dt` = {dt:g} would take {ratio:.3g} steps to `t_final` = {t_final:g}, more than "
                          f"{MAX_SDE_STEPS:.0e}; give a larger `dt` or a shorter `t_final`.")
-    n_steps = int(round(ratio))
-    if n_steps < 1 or abs(n_steps * dt - t_final) > 1e-9 * t_final:
-        raise ValueError(f"`t_final` = {t_final:g} is not a multiple of `dt` = {dt:g}; give a step that divides it.")
-    period = dt if dist.sensor_period is None else dist.sensor_period
-    p_steps = int(round(period / dt))
-    if p_steps < 1 or abs(p_steps * dt - period) > 1e-9 * period:
-        raise ValueError(f"`sensor_period` = {period:g} is not a multiple of `dt` = {dt:g}; give a sensor period "
-                         f"of a whole number of steps.")
+    n_steps, p_steps = dist.step_grid(t_final, dt)
     tau_steps = dist.delay / dt
-    if 0.0 < dist.delay < dt * (1.0 - 1e-12):
-        raise ValueError(f"`delay` = {dist.delay:g} is shorter than the step `dt` = {dt:g}; give a delay of 0 or at "
-                         f"least `dt`, or a smaller `dt`.")
     out_idx = _grid_indices(t_eval, t_final, dt, n_steps)
     n = flock.shape[0]
     check_simulation_size(n, out_idx.size, repulsion=model.repulsion is not None)

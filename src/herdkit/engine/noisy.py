@@ -39,6 +39,7 @@ from .._progress import Progress, check_progress, reporter
 from .._validate import MAX_MEMORY, integer, output_times, positive
 from ..model import Disturbance, Model, as_disturbance, as_model
 from ..model import _formulas as F
+from ..model._disturbance import STEP_SNAP
 from ..params import HerdingParams, as_flock, check_collision_distance, check_spiral_length
 from ..simulate import check_phase
 from ..stochastic import DEFAULT_SCHEME, MAX_SDE_STEPS
@@ -56,9 +57,7 @@ CHUNK = 1024
 MAX_STEPS = MAX_SDE_STEPS
 """Default step budget of one flock (``max_steps``), :func:`herdkit.stochastic.simulate_sde`'s: a run with
 t_final/dt above it is refused up front."""
-_STEP_SNAP = 1e-9
-"""Relative slack with which t_final/dt, the sensor period/dt, τ/h and the output times are read as whole
-numbers of steps (the reference path's)."""
+_STEP_SNAP = STEP_SNAP  # (the model layer's: t_final/dt, the sensor period/dt, τ/h and the output times)
 
 
 def flock_generators(seed: int, indices: ArrayLike) -> List:
@@ -260,18 +259,9 @@ def simulate_noisy_flocks(
         raise ValueError(f"`dt` = {dt:g} would take {ratio:.3g} steps to `t_final` = {t_final:g}, more than "
                          f"`max_steps` = {max_steps:.3g}; give a larger `dt`, a shorter `t_final` or a larger "
                          f"`max_steps`.")
-    n_steps = int(round(ratio))
-    if n_steps < 1 or abs(n_steps * dt - t_final) > _STEP_SNAP * t_final:
-        raise ValueError(f"`t_final` = {t_final:g} is not a multiple of `dt` = {dt:g}; give a step that divides it.")
     h = dt
     dist.check_run(t_final)
-    period = h if dist.sensor_period is None else dist.sensor_period
-    q = period / h
-    p_steps = n_steps + 1 if math.isinf(q) else round(q)  # (inf: a period far past the end)
-    if p_steps < 1 or abs(p_steps * h - period) > _STEP_SNAP * period:
-        raise ValueError(f"`sensor_period` = {period:g} is not a multiple of `dt` = {dt:g}; give a sensor period "
-                         f"of a whole number of steps.")
-    p_steps = int(min(p_steps, n_steps + 1))  # a period past the end samples once
+    n_steps, p_steps = dist.step_grid(t_final, h)
     if not isinstance(scheme, str) or scheme not in _N.SCHEMES:
         raise ValueError(f"`scheme` must be one of {', '.join(_N.SCHEMES)}, got {scheme!r}.")
     seed = integer("seed", seed, minimum=0)
@@ -351,9 +341,6 @@ def simulate_noisy_flocks(
     em = engine_model(model, K.MODE_OWN)
     delayed = dist.delay > 0.0 and not model.is_circle_law
     qd = dist.delay / h
-    if 0.0 < dist.delay < h * (1.0 - _STEP_SNAP):
-        raise ValueError(f"`delay` = {dist.delay:g} is shorter than the step {h:g}; give a delay of 0 or at least "
-                         f"one step, or a smaller `dt`.")
     qi = int(math.floor(qd + _STEP_SNAP * max(1.0, qd)))
     qf = max(0.0, qd - qi)
     if qf < _STEP_SNAP * max(1.0, qd):

@@ -25,12 +25,17 @@ takes a :class:`Disturbance` then runs the deterministic path itself.
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
 from .._validate import nonnegative
 
-__all__ = ["Disturbance", "as_disturbance"]
+__all__ = ["Disturbance", "as_disturbance", "STEP_SNAP"]
+
+STEP_SNAP = 1e-9
+"""Relative tolerance of "a whole number of steps": t_final, the sensor period and the delay are
+taken as multiples of the step dt when within this share of themselves."""
 
 
 @dataclass(frozen=True)
@@ -80,6 +85,34 @@ class Disturbance:
                 f"`delay` = {self.delay:g} is not shorter than `t_final` = {t_final:g}: the pursuer would never use a "
                 f"measurement; give a delay below t_final."
             )
+
+    def step_grid(self, t_final: float, dt: float) -> tuple[int, int]:
+        """The fixed-step grid of a run to ``t_final`` with step ``dt``: (steps, sensor period in steps).
+
+        The rules every fixed-step path (:func:`herdkit.stochastic.simulate_sde`,
+        :func:`herdkit.engine.simulate_noisy_flocks`) applies: ``dt`` divides ``t_final``; the
+        sensor period (None: every step) is a whole number of steps, and a period past the end
+        samples once (``steps + 1``); a delay is 0 or at least one step. Each is refused in one
+        sentence otherwise. ``t_final`` and ``dt`` must already be positive and finite.
+        """
+        ratio = t_final / dt
+        n_steps = int(round(ratio)) if math.isfinite(ratio) else 0
+        if n_steps < 1 or abs(n_steps * dt - t_final) > STEP_SNAP * t_final:
+            raise ValueError(f"`t_final` = {t_final:g} is not a multiple of `dt` = {dt:g}; give a step that "
+                             f"divides it.")
+        period = dt if self.sensor_period is None else self.sensor_period
+        q = period / dt
+        if math.isinf(q) or q > n_steps + 1:  # a period past the end: one sample, at t = 0
+            p_steps = n_steps + 1
+        else:
+            p_steps = int(round(q))
+            if p_steps < 1 or abs(p_steps * dt - period) > STEP_SNAP * period:
+                raise ValueError(f"`sensor_period` = {period:g} is not a multiple of `dt` = {dt:g}; give a sensor "
+                                 f"period of a whole number of steps.")
+        if 0.0 < self.delay < dt * (1.0 - STEP_SNAP):
+            raise ValueError(f"`delay` = {self.delay:g} is shorter than the step `dt` = {dt:g}; give a delay of 0 "
+                             f"or at least one step, or a smaller `dt`.")
+        return n_steps, p_steps
 
     def describe(self) -> str:
         parts = []
