@@ -27,6 +27,7 @@ from .stability import Stability, TheoryReport, flock_jacobian, stability, theor
 from .design import Design, design_circle_rate, design_omega, omega_limit_table, simulated_pursuer_speed
 from .roa.adaptive import AdaptiveBasinResult, adaptive_basin
 from .roa.basin import BasinResult, basin
+from .roa.metrics import basin_metrics
 from .roa import circle_basin_boundary, kappa_sweep, leader_basin_boundary, leader_ellipse, pi_roa_radius
 from .sweep import SweepResult, parameter_sweep, run_basin
 from .model import Disturbance
@@ -65,6 +66,7 @@ __all__ = [
     "simulated_pursuer_speed",
     "basin",
     "adaptive_basin",
+    "basin_metrics",
     "AdaptiveBasinResult",
     "BasinResult",
     "leader_ellipse",

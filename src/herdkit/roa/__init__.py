@@ -2,6 +2,7 @@
 
 * :mod:`.basin` — brute-force basin maps on the compiled engine (paper Figs 2–3);
 * :mod:`.adaptive` — the same maps, integrating mostly near the basin boundary;
+* :mod:`.metrics` — a map's fractions, basin entropy, uncertainty exponent and boundary dimension;
 * :mod:`.lyapunov` — the paper's optimised quadratic Lyapunov ellipses (Problem 10),
   verified; the κ-sweep (Fig 2), rotations and the PI-ROA radius (Fig 7);
 * :mod:`.manifold` — exact basin boundaries from a saddle's stable manifold;
@@ -22,6 +23,7 @@ from .lyapunov import (
     rotated,
 )
 from .manifold import ExactBasin, circle_basin_boundary, leader_basin_boundary, stable_manifold
+from .metrics import basin_metrics
 
 __all__ = [
     "basin",
@@ -29,6 +31,7 @@ __all__ = [
     "adaptive_basin",
     "AdaptiveBasinResult",
     "plot_basin",
+    "basin_metrics",
     "LyapunovEllipse",
     "optimise_ellipse",
     "leader_ellipse",
