@@ -21,7 +21,8 @@ from ._common import HerdkitParser
 
 __all__ = ["main", "COMMANDS"]
 
-COMMANDS = ("simulate", "equilibrium", "design", "basin", "roa", "reproduce", "sweep", "run", "study", "certify")
+COMMANDS = ("simulate", "equilibrium", "design", "basin", "roa", "reproduce", "sweep", "run", "study", "certify",
+            "explore")
 """Command modules, in the order ``herdkit --help`` lists them."""
 
 
