@@ -52,6 +52,12 @@ def register(sub) -> None:
     p.add_argument("--coarse", type=integer, default=None, metavar="N",
                    help="--adaptive: the coarse grid refinement starts from (default: --grid halved while even and "
                         ">= 128)")
+    p.add_argument("--metrics", action="store_true",
+                   help="measure the map (herdkit.basin_metrics): fractions with standard errors, basin entropy S_b "
+                        "and boundary basin entropy S_bb, the uncertainty exponent alpha and the box-counting "
+                        "dimension of the boundary with 95%% intervals; needs --grid >= 64")
+    p.add_argument("--entropy-box", type=integer, default=None, metavar="N",
+                   help="--metrics: the basin-entropy boxes are N x N cells (default 5)")
     from .sweep import add_basin_scale_arguments  # --processes/--dask/--scheduler/--store/--resume/--tile
 
     add_basin_scale_arguments(p)
@@ -73,6 +79,14 @@ def run(args: argparse.Namespace) -> int:
     check_basin_arguments(params, args.case, kappa=kappa, psi0=psi0, grid=args.grid, extent=args.extent,
                           t_final=args.t_final, rtol=args.rtol, atol=args.atol, settle_tol=args.settle_tol,
                           collision_distance=args.collision_distance, workers=args.workers)
+    if args.entropy_box is not None and not args.metrics:
+        raise ValueError("`--entropy-box` only applies with --metrics.")
+    if args.metrics:  # a grid too small for the metrics is refused before any work
+        from ..roa.metrics import DEFAULT_BOX, check_metrics_grid
+
+        args.entropy_box = DEFAULT_BOX if args.entropy_box is None else args.entropy_box
+        args.option_aliases = {**(getattr(args, "option_aliases", None) or {}), "box": "--entropy-box"}
+        check_metrics_grid((args.grid, args.grid), box=args.entropy_box)
     if args.coarse is not None and not args.adaptive:
         raise ValueError("`--coarse` only applies with --adaptive.")
     if args.adaptive:
@@ -124,13 +138,20 @@ def _finish(res, args: argparse.Namespace, n: int) -> int:
         from ..plotting import save_figure
 
         save_figure(res.plot(), args.plot)
+    metrics = None
+    if getattr(args, "metrics", False):
+        from ..roa.metrics import basin_metrics
+
+        metrics = basin_metrics(res, box=args.entropy_box)
     if args.json:
         s = res.summary()
         emit_json({k: s[k] for k in ("case", "params", "model", "kappa", "psi0", "grid", "extent", "t_final", "basin_label",
                                      "fraction", "area", "counts", "seconds", "equilibria",
                                      "mean_rhs_per_trajectory")}
                    | ({k: s[k] for k in ("integrated_fraction", "verified_samples", "verification_disagreements",
-                                         "unresolved", "basin_note")} if args.adaptive else {}))
+                                         "unresolved", "basin_note")} if args.adaptive else {})
+                   | ({k: v for k, v in metrics.to_dict().items() if k not in ("fraction", "basin_label")}
+                      if metrics is not None else {}))
     else:
         w = sys.stdout.write
         p = res.params
@@ -141,6 +162,8 @@ def _finish(res, args: argparse.Namespace, n: int) -> int:
         w(f"  {n} x {n} cell centres over {list(res.extent)}, t_final = {res.t_final:g}\n")
         w(f"  basin fraction = {res.fraction:.6g}, area = {res.area:.6g} (label {res.basin_label})\n")
         w(f"  counts: {res.counts()}\n")
+        for line in metrics.text(adaptive=False) if metrics is not None else ():
+            w(f"  metrics: {line}\n")
         if args.adaptive:
             i = res.info
             w(f"  adaptive: {i['integrated_fraction']:.3%} of cells integrated (coarse {i['coarse']}), "

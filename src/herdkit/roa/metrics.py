@@ -106,27 +106,22 @@ def check_metrics_grid(shape: Any, *, box: Any = DEFAULT_BOX, max_shift: Any = N
     """
     rows, cols = (int(s) for s in shape)
     n = min(rows, cols)
-    box = _check_box(n, box)
-    if max_shift is None:
-        max_shift = _default_scale(n)
-        if max_shift < 4:
-            raise ValueError(f"the uncertainty exponent needs shifts of 1, 2 and 4 cells within an eighth of the map, "
-                             f"so a `grid` of at least 32 cells a side, got {n}.")
-    else:
+    box = integer("box", box, minimum=2, what=" (cells a side of an entropy box)")
+    if max_shift is not None:
         max_shift = integer("max_shift", max_shift, minimum=4, what=" (shifts 1, 2, 4, …: at least three scales)")
-        if 4 * max_shift > n:
-            raise ValueError(f"`max_shift` = {max_shift} needs a `grid` of at least {4 * max_shift} cells a side "
-                             f"(4 × max_shift), got {n}.")
-    if max_box is None:
-        max_box = _default_scale(n)
-        if max_box < 8:
-            raise ValueError(f"the boundary's box-counting dimension needs boxes of 2, 4 and 8 cells, at least eight "
-                             f"of the largest a side, so a `grid` of at least 64 cells a side, got {n}.")
-    else:
+    if max_box is not None:
         max_box = integer("max_box", max_box, minimum=8, what=" (box sizes 2, 4, 8, …: at least three sizes)")
-        if 4 * max_box > n:
-            raise ValueError(f"`max_box` = {max_box} needs a `grid` of at least {4 * max_box} cells a side "
-                             f"(4 × max_box), got {n}.")
+    needs = {f"two entropy boxes of `box` = {box} cells a side": 2 * box,
+             ("uncertainty shifts 1, 2, 4 within an eighth of the map" if max_shift is None
+              else f"shifts up to `max_shift` = {max_shift} within a quarter of the map"): 4 * (max_shift or 8),
+             ("box-counting boxes of 2, 4, 8 cells within an eighth of the map" if max_box is None
+              else f"box-counting boxes up to `max_box` = {max_box} within a quarter of the map"): 4 * (max_box or 16)}
+    need = max(needs.values())
+    if n < need:
+        why = ", ".join(k for k, v in needs.items() if v > n)
+        raise ValueError(f"the basin metrics need a `grid` of at least {need} cells a side ({why}), got {n}.")
+    max_shift = _default_scale(n) if max_shift is None else max_shift
+    max_box = _default_scale(n) if max_box is None else max_box
     return box, max_shift, max_box
 
 
@@ -349,8 +344,8 @@ class BasinMetrics:
             "metrics_notes": list(self.notes),
         }
 
-    def text(self) -> list[str]:
-        """Human-readable lines (the CLI's ``--metrics`` output)."""
+    def text(self, *, adaptive: bool = True) -> list[str]:
+        """Human-readable lines (the CLI's ``--metrics`` output); ``adaptive`` False leaves out the adaptive line."""
         pc = f"{self.confidence:.0%}"
         d = self.to_dict()
         shares = ", ".join(f"{k} {d['fractions'][k]:.4g} ± {d['fraction_stderrs'][k]:.2g}" for k in d["fractions"])
@@ -373,7 +368,7 @@ class BasinMetrics:
             lo, hi = self.boundary_dimension_interval
             lines.append(f"box-counting dimension of the boundary = {self.boundary_dimension:.4g} [{lo:.4g}, {hi:.4g}] "
                          f"({pc}, boxes {self.box_sizes[0]}-{self.box_sizes[-1]} cells)")
-        if self.integrated_fraction is not None and self.verified_samples is not None:
+        if adaptive and self.integrated_fraction is not None and self.verified_samples is not None:
             lines.append(f"adaptive: {self.integrated_fraction:.3%} of cells integrated, {self.verified_samples} "
                          f"verified, {self.unresolved} unresolved")
         lines += [f"note: {n}" for n in self.notes]
