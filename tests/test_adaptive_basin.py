@@ -26,7 +26,7 @@ def _same_as_brute_force(params, case, n, **kw):
     assert res.basin_label == ref.basin_label and res.fraction == ref.fraction
     m = res.integrated
     # an integrated cell is the brute-force run of that cell
-    np.testing.assert_array_equal(res.times[m], ref.times[m])
+    np.testing.assert_array_equal(res.times[m], ref.times[m].astype(np.float32))  # times kept as float32
     np.testing.assert_array_equal(res.status[m], ref.status[m])
     assert np.all(res.status[~m] == INFERRED) and np.all(np.isnan(res.times[~m]))
     assert res.info["integrated_fraction"] == pytest.approx(m.mean())
@@ -37,7 +37,11 @@ def _same_as_brute_force(params, case, n, **kw):
 def test_follower_w1_equals_brute_force():
     ref, res = _same_as_brute_force(SPIRAL, "follower", 256, kappa=1.0, psi0=0.0, t_final=100.0)
     assert res.info["integrated_fraction"] < 0.4  # the spiral arms are thin: a quarter of the cells
-    assert res.info["verified_samples"] >= 2000
+    # each cell is sampled with probability 2000 / 256^2 (the default verify_samples), only inferred cells count:
+    # binomial mean 2000 x the inferred share, within 5 standard deviations
+    mean = 2000 * (1 - res.info["integrated_fraction"])
+    assert abs(res.info["random_samples"] - mean) < 5 * np.sqrt(mean)
+    assert res.info["verified_samples"] >= res.info["random_samples"]
     assert res.equilibria == ref.equilibria
 
 

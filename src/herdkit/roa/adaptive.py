@@ -26,23 +26,28 @@ of three) bounds the share of inferred cells that could still be wrong at 95 %.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
 from .._progress import Progress, reporter
-from .._validate import integer, positive
+from .._validate import MAX_MEMORY, integer, positive
+from ..model import as_model
 from ..params import HerdingParams, check_collision_distance
 from .basin import UNDECIDED, BasinResult, basin_setup, cell_centres, check_basin_arguments, label_points
 
-__all__ = ["adaptive_basin", "AdaptiveBasinResult", "check_adaptive_grid", "INFERRED"]
+__all__ = ["adaptive_basin", "AdaptiveBasinResult", "check_adaptive_grid", "check_tiles", "INFERRED", "DEFAULT_TILE"]
 
 INFERRED = -1
 """``status`` of a cell whose label was inferred (not integrated); its ``times`` is NaN, work counters 0."""
 
 DEFAULT_COARSE = 64
+MAX_DEFAULT_STRIDE = 64
+"""The default coarse grid keeps its stride N / coarse at most this (and the tiles' halo small)."""
 
 
 @dataclass
@@ -53,7 +58,8 @@ class AdaptiveBasinResult(BasinResult):
     ----------------
     integrated : bool (N, N)
         The cells whose trajectory was integrated (their labels, times, status and work
-        are the engine's); the others were inferred (status :data:`INFERRED`, times NaN).
+        are the engine's, times as float32); the others were inferred (status
+        :data:`INFERRED`, times NaN, work 0). Labels are int8, the work counters int32.
     unresolved : bool (N, N)
         Cells still pending when ``max_rounds`` was reached (labelled undecided).
     """
@@ -61,12 +67,36 @@ class AdaptiveBasinResult(BasinResult):
     integrated: np.ndarray | None = None
     unresolved: np.ndarray | None = None
 
+    def save(self, path: str | os.PathLike, *, command: str | None = None) -> Path:
+        """Write ``path``: ``.npz`` (the map's arrays and both masks) + JSON sidecar, or a ``.zarr`` store
+        (:func:`herdkit.roa.zarrstore.save_basin_zarr`); :func:`herdkit.load_basin` reads either back."""
+        if Path(path).suffix.lower() == ".zarr":
+            from .zarrstore import save_basin_zarr
+
+            return save_basin_zarr(self, path, command=command)
+        from .._io import save_npz_with_sidecar
+        from .basin import _jsonable
+
+        arrays = {name: getattr(self, name) for name in ("x", "y", *_RESULT_ARRAYS)}
+        meta = {"kind": "herdkit.BasinResult", "result": "herdkit.AdaptiveBasinResult", **_jsonable(self.summary())}
+        return save_npz_with_sidecar(path, arrays, meta, command=command)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "AdaptiveBasinResult":
+        """Read a map written by :meth:`save` (``.npz`` or ``.zarr``), masks included."""
+        from .zarrstore import load_basin
+
+        res = load_basin(path)
+        if not isinstance(res, cls):
+            raise ValueError(f"{str(path)!r} holds a brute-force basin map, not an adaptive one; use herdkit.load_basin.")
+        return res
+
 
 def check_adaptive_grid(grid: Any, coarse: Any = None) -> tuple[int, int]:
     """``(N, coarse)`` validated: N = coarse · 2^m with m ≥ 1 and coarse ≥ 2 (one sentence otherwise).
 
-    ``coarse`` None: halve N while it stays even and ≥ 2 · 64, i.e. the coarse grid is 64…127 cells
-    (or N / 2 for a smaller even N).
+    ``coarse`` None: halve N while it stays even and ≥ 2 · 64 and the stride N / coarse stays ≤ 64,
+    i.e. the coarse grid is 64…127 cells up to N = 8192, N / 64 beyond (or N / 2 for a smaller even N).
     """
     n = integer("grid", grid, minimum=2, what=" (an N×N grid of cells)")
     if coarse is None:
@@ -74,7 +104,7 @@ def check_adaptive_grid(grid: Any, coarse: Any = None) -> tuple[int, int]:
             raise ValueError(f"`grid` = {n} is too coarse to start refinement or not a power-of-two multiple of a "
                              f"coarse grid (give an even N ≥ 4, e.g. 256 or 1024).")
         c = n // 2
-        while c % 2 == 0 and c // 2 >= DEFAULT_COARSE:
+        while c % 2 == 0 and c // 2 >= DEFAULT_COARSE and n // (c // 2) <= MAX_DEFAULT_STRIDE:
             c //= 2
         return n, c
     c = integer("coarse", coarse, minimum=2, what=" (the coarse N×N grid)")
@@ -120,6 +150,84 @@ def _neighbours_differ(labels: np.ndarray, src: np.ndarray, r: int = 1) -> np.nd
     return out
 
 
+def _tile_bounds(n: int, tile: int) -> list[tuple[int, int]]:
+    return [(a, min(n, a + tile)) for a in range(0, n, tile)]
+
+
+def _window(lo: int, hi: int, n: int, halo: int) -> tuple[int, int]:
+    """Cells ``[a, b)`` of the window of tile cells ``[lo, hi)``: the halo each side, clipped to the map.
+    ``lo`` and the halo are multiples of the coarse stride, so the window starts on the coarse lattice and
+    ends on it (``hi + halo``) or at the map's last cell."""
+    return max(0, lo - halo), min(n, hi + halo + 1)
+
+
+def _refine_tiles(engine: Callable[[np.ndarray], dict], x: np.ndarray, y: np.ndarray, stride: int, *, tile: int,
+                  halo: int, sink: Callable, skip: Callable[[tuple[int, int]], bool] = lambda key: False,
+                  **options) -> None:
+    """:func:`_refine` tile by tile: each tile's window (the tile plus ``halo`` cells each side) is refined
+    on its own and only the tile's cells are kept, passed to ``sink(key, rows, cols, arrays, counts)``
+    (``key`` the tile's (row, column) index, ``rows``/``cols`` slices of the map). Tiles for which
+    ``skip(key)`` is true are not computed (already in a store)."""
+    n_r, n_c = y.size, x.size
+    for a, (r0, r1) in enumerate(_tile_bounds(n_r, tile)):
+        for b, (c0, c1) in enumerate(_tile_bounds(n_c, tile)):
+            if skip((a, b)):
+                continue
+            ra, rb = _window(r0, r1, n_r, halo)
+            ca, cb = _window(c0, c1, n_c, halo)
+            out = _refine(engine, x[ca:cb], y[ra:rb], stride=stride, origin=(ra, ca), total=(n_r, n_c), **options)
+            inner = (slice(r0 - ra, r1 - ra), slice(c0 - ca, c1 - ca))
+            arrays = {name: out[name][inner] for name in _RESULT_ARRAYS}
+            masks = out["masks"]
+            counts = {"integrated": int(arrays["integrated"].sum()), "unresolved": int(arrays["unresolved"].sum()),
+                      "verified_samples": int(masks["verified"][inner].sum()),
+                      "random_samples": int(masks["sampled"][inner].sum()),
+                      "verification_disagreements": int(masks["disagreed"][inner].sum()),
+                      "undecided_inferred": int(masks["undecided_inferred"][inner].sum()),
+                      "verification_rounds": out["info"]["verification_rounds"]}
+            del out, masks
+            sink((a, b), slice(r0, r1), slice(c0, c1), arrays, counts)
+
+
+_RESULT_ARRAYS = ("labels", "times", "status", "n_steps", "n_rhs", "integrated", "unresolved")
+_RESULT_DTYPES = {"labels": np.int8, "times": np.float32, "status": np.int8, "n_steps": np.int32, "n_rhs": np.int32,
+                  "integrated": np.bool_, "unresolved": np.bool_}
+RESULT_BYTES_PER_CELL = 16
+"""Memory of an adaptive map per cell: int8 labels and status, float32 times, int32 work counters, two masks."""
+WINDOW_BYTES_PER_CELL = 140
+"""Working memory of the refinement per cell of a tile's window (measured peak, with the engine's share)."""
+DEFAULT_TILE = 4096
+"""Cells per tile side: maps up to 4096² are refined whole, larger ones tile by tile."""
+HALO_BLOCKS = 4
+"""Default halo: this many coarse strides each side of a tile (refinement reaches less than 3; see the docs)."""
+ADAPTIVE_INFO = ("coarse", "tile", "halo", "integrated_fraction", "verified_samples", "random_samples",
+                 "verification_disagreements", "verification_rounds", "unresolved", "undecided_inferred",
+                 "miss_share_95")
+"""The keys adaptive_basin adds to ``info`` (kept by save and load)."""
+
+
+def check_tiles(n: int, coarse: int, tile: Any = None, halo: Any = None) -> tuple[int, int]:
+    """``(tile, halo)`` validated for an N×N map of coarse grid ``coarse`` (one sentence otherwise)."""
+    s = n // coarse
+    if tile is None:
+        tile = n if n <= DEFAULT_TILE else DEFAULT_TILE
+    tile = integer("tile", tile, minimum=1, what=" (cells per tile side)")
+    if tile % s and tile < n:
+        raise ValueError(f"`tile` = {tile} must be a multiple of the coarse stride {s} (grid {n} / coarse {coarse}), "
+                         f"e.g. {max(s, tile // s * s)}.")
+    tile = min(tile, n)
+    halo = HALO_BLOCKS * s if halo is None else integer("halo", halo, minimum=0, what=" (cells each side of a tile)")
+    if halo % s:
+        raise ValueError(f"`halo` = {halo} must be a multiple of the coarse stride {s}, e.g. {HALO_BLOCKS * s}.")
+    window = min(n, tile + 2 * halo + 1)
+    need = n * n * RESULT_BYTES_PER_CELL + window * window * WINDOW_BYTES_PER_CELL
+    if need > MAX_MEMORY:
+        raise ValueError(f"`grid` = {n} would need about {need / 1024**3:.1f} GiB (the map at {RESULT_BYTES_PER_CELL} "
+                         f"bytes per cell and a {window}² tile window), more than the {MAX_MEMORY / 1024**3:.0f} GiB "
+                         f"allowed; use a smaller grid or `tile`.")
+    return tile, halo
+
+
 def adaptive_basin(
     params: HerdingParams | None = None,
     case: str = "follower",
@@ -139,6 +247,10 @@ def adaptive_basin(
     seed: int = 0,
     max_rounds: int = 50,
     time_jump: float | None = 1.0,
+    tile: int | None = None,
+    halo: int | None = None,
+    store=None,
+    resume: bool = False,
     progress: Progress = None,
 ) -> AdaptiveBasinResult:
     """The basin map of :func:`herdkit.basin` on an N×N grid, integrating mostly near the boundary.
@@ -151,9 +263,14 @@ def adaptive_basin(
         N, a power-of-two multiple (≥ 2) of ``coarse``.
     coarse : int, optional
         The coarse grid the refinement starts from (its lattice is a subsample of the
-        final cell centres); default: N halved while even and ≥ 128 (64…127 cells).
+        final cell centres); default: N halved while even, ≥ 128 and the stride N / coarse
+        stays ≤ 64 (64…127 cells up to N = 8192; a stride of 64 beyond).
     verify_samples : int
-        Inferred cells integrated at random (seeded by ``seed``) to check the inference.
+        The random verification sample: each cell is drawn with probability
+        verify_samples / N² (a seeded hash of its position, so the same cells whatever the
+        tiling) and integrated if it was inferred.
+    seed : int
+        Seed of that sample.
     max_rounds : int
         Bound on the verification rounds; cells still pending are *unresolved*.
     time_jump : float or None
@@ -161,13 +278,29 @@ def adaptive_basin(
         or collision time) differ by more than this: the time jumps across a basin
         filament thinner than the block (the spiral arms of the follower map), which the
         corner labels miss. None: labels only.
+    tile : int, optional
+        Refine the map in tiles of tile × tile cells (a multiple of the coarse stride),
+        each with ``halo`` extra cells each side, to bound memory; default: the whole map
+        up to N = 4096, tiles of 4096 beyond.
+    halo : int, optional
+        Cells each side of a tile refined with it and then dropped (a multiple of the
+        coarse stride; default 4 strides), so the tile's cells get the whole map's answer.
+    store : path ending in .zarr, optional
+        Write the map tile by tile into this Zarr store (see
+        :mod:`herdkit.roa.zarrstore`); an interrupted run leaves an unfinished store that
+        ``resume`` continues.
+    resume : bool
+        Continue ``store``: tiles already in it whose checksums verify are read back, the
+        others (missing or altered) computed. Refused if it was made with other arguments.
 
     Returns
     -------
     AdaptiveBasinResult
-        A BasinResult with ``integrated`` (bool N×N) and ``unresolved``; ``info`` holds
-        ``integrated_fraction``, ``verified_samples``, ``verification_disagreements``,
-        ``unresolved``, ``undecided_inferred``, ``miss_share_95`` and ``coarse``.
+        A BasinResult with int8 labels, float32 times, int32 work counters, ``integrated``
+        and ``unresolved`` (bool N×N); ``info`` holds ``integrated_fraction``,
+        ``verified_samples``, ``random_samples``, ``verification_disagreements``,
+        ``unresolved``, ``undecided_inferred``, ``miss_share_95``, ``coarse``, ``tile``,
+        ``halo`` and ``seed``.
 
     Examples
     --------
@@ -181,9 +314,12 @@ def adaptive_basin(
     """
     params = HerdingParams() if params is None else params
     n, c = check_adaptive_grid(grid, coarse)
-    n, ext, t_final, rtol, atol, kappa, psi0, tol = check_basin_arguments(
-        params, case, kappa=kappa, psi0=psi0, grid=n, extent=extent, t_final=t_final, rtol=rtol, atol=atol,
+    # the grid is checked here (tiles and compact arrays, not the brute-force map's memory); a 2×2 stand-in
+    # lets check_basin_arguments check everything else
+    _, ext, t_final, rtol, atol, kappa, psi0, tol = check_basin_arguments(
+        params, case, kappa=kappa, psi0=psi0, grid=2, extent=extent, t_final=t_final, rtol=rtol, atol=atol,
         settle_tol=settle_tol, collision_distance=collision_distance, workers=workers, progress=progress)
+    tile, halo = check_tiles(n, c, tile, halo)
     verify_samples = integer("verify_samples", verify_samples, minimum=0)
     max_rounds = integer("max_rounds", max_rounds, minimum=1)
     seed = integer("seed", seed, minimum=0)
@@ -193,8 +329,52 @@ def adaptive_basin(
     x, y = cell_centres(ext, n)
     common = dict(t_final=t_final, rtol=rtol, atol=atol, settle_tol=tol, collision_distance=delta)
     t0 = time.perf_counter()
-    setup = basin_setup(params, case, kappa=kappa, psi0=psi0, x=x, y=y, common=common)
+    writer = None
+    if store is not None:
+        from .zarrstore import ZarrMapWriter
+
+        model = params.to_dict() if isinstance(params, HerdingParams) else None
+        spec = {"result": "adaptive", "params": model, "model": as_model(params).to_dict(), "case": case,
+                "kappa": kappa, "psi0": psi0, "grid": n, "coarse": c, "extent": list(ext), "t_final": t_final,
+                "rtol": float(rtol), "atol": float(atol), "settle_tol": tol, "collision_distance": delta,
+                "verify_samples": verify_samples, "seed": seed, "max_rounds": max_rounds, "time_jump": time_jump,
+                "tile": tile, "halo": halo}
+        writer = ZarrMapWriter.open(store, spec=spec, x=x, y=y, chunk=tile, names=_RESULT_ARRAYS, resume=resume)
+    elif resume:
+        raise ValueError("`resume` needs a `store` to resume from.")
+    # the setup needs the grid only for its largest radius (at a corner) and its first cell
+    setup = basin_setup(params, case, kappa=kappa, psi0=psi0, x=x[[0, -1]], y=y[[0, -1]], common=common)
     from ..engine.batch import available_workers
+
+    out = {name: np.empty((n, n), dtype=_RESULT_DTYPES[name]) for name in _RESULT_ARRAYS}
+    totals = {"integrated": 0, "unresolved": 0, "verified_samples": 0, "random_samples": 0,
+              "verification_disagreements": 0, "undecided_inferred": 0, "verification_rounds": 0}
+    reused = [0]
+
+    def add(counts):
+        for k in totals:
+            totals[k] = max(totals[k], counts[k]) if k == "verification_rounds" else totals[k] + counts[k]
+
+    def sink(key, rows, cols, arrays, counts):
+        for name in _RESULT_ARRAYS:
+            out[name][rows, cols] = arrays[name]
+        add(counts)
+        if writer is not None:
+            writer.write(key, arrays, counts)
+
+    def skip(key):
+        if writer is None:
+            return False
+        rec = writer.done(key)
+        if rec is None:
+            return False
+        (r0, r1), (c0, c1) = _tile_bounds(n, tile)[key[0]], _tile_bounds(n, tile)[key[1]]
+        arrays = writer.read(key, (r1 - r0, c1 - c0))
+        for name in _RESULT_ARRAYS:
+            out[name][r0:r1, c0:c1] = arrays[name]
+        add(rec["counts"])
+        reused[0] += 1
+        return True
 
     state: dict[str, Any] = {"targets": None}
     with reporter(progress, total=n * n, unit="traj", desc=f"herdkit adaptive basin ({case})") as bar:
@@ -203,47 +383,86 @@ def adaptive_basin(
             state["targets"] = res.targets
             return dict(labels=res.labels, times=res.times, status=res.status, n_steps=res.n_steps, n_rhs=res.n_rhs)
 
-        out = _refine(engine, x, y, c, verify_samples=verify_samples, seed=seed, max_rounds=max_rounds,
-                      time_jump=time_jump)
+        _refine_tiles(engine, x, y, n // c, tile=tile, halo=halo, sink=sink, skip=skip,
+                      verify_samples=verify_samples, seed=seed, max_rounds=max_rounds, time_jump=time_jump)
     seconds = time.perf_counter() - t0
     if case == "farthest" or state["targets"] is None:
         eq_dicts = setup["equilibria"]
     else:
         eq_dicts = [t.to_dict() for t in state["targets"]]
     info: dict[str, Any] = {"settle_tol": tol, "collision_distance": delta,
-                            "workers": workers or available_workers(), **setup["info"], **out["info"]}
+                            "workers": workers or available_workers(), **setup["info"], "coarse": int(c),
+                            "tile": int(tile), "halo": int(halo), "seed": seed,
+                            "integrated_fraction": totals["integrated"] / (n * n),
+                            **{k: int(v) for k, v in totals.items() if k != "integrated"},
+                            "miss_share_95": (3.0 / totals["random_samples"]) if totals["random_samples"] else 1.0}
+    if writer is not None:
+        info["store"] = str(writer.path)
+        info["tiles_reused"] = reused[0]
     notes = [setup["basin_note"]] if setup["basin_note"] else []
-    if out["info"]["unresolved"]:
-        i = out["info"]
-        notes.append(f"{i['unresolved']} cells were still unresolved after {i['verification_rounds']} "
+    if info["unresolved"]:
+        notes.append(f"{info['unresolved']} cells were still unresolved after {info['verification_rounds']} "
                      f"verification rounds and are labelled undecided (raise max_rounds or use hk.basin)")
     if notes:
         info["basin_note"] = "; ".join(notes)
-    return AdaptiveBasinResult(
+    result = AdaptiveBasinResult(
         case=case, params=params, kappa=kappa, psi0=psi0, extent=ext, x=x, y=y,
         labels=out["labels"], times=out["times"], status=out["status"], n_steps=out["n_steps"],
         n_rhs=out["n_rhs"], equilibria=eq_dicts, basin_label=setup["basin_label"], t_final=t_final,
         rtol=float(rtol), atol=float(atol), seconds=seconds, info=info,
         integrated=out["integrated"], unresolved=out["unresolved"],
     )
+    if writer is not None:
+        from .zarrstore import _metadata
+
+        writer.finish(_metadata(result, None))
+    return result
 
 
-def _refine(engine: Callable[[np.ndarray], dict], x: np.ndarray, y: np.ndarray, coarse: int, *,
-            verify_samples: int, seed: int, max_rounds: int, time_jump: float | None,
-            band: int = 1) -> dict:
+def _splitmix64(z: np.ndarray) -> np.ndarray:
+    """The splitmix64 finaliser on uint64 arrays (a bijective integer hash)."""
+    z = z + np.uint64(0x9E3779B97F4A7C15)
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+def _sampled(rows: np.ndarray, cols: np.ndarray, ncols: int, seed: int, share: float) -> np.ndarray:
+    """Bool: the cells (global indices) of the seeded random verification sample.
+
+    A cell is in the sample when a hash of (seed, its global index) falls below ``share``: the same
+    cells whatever the tiling, so a tiled map samples exactly the cells the whole map samples.
+    """
+    with np.errstate(over="ignore"):
+        key = _splitmix64(np.full(1, seed, dtype=np.uint64))[0]
+        h = _splitmix64(rows.astype(np.uint64) * np.uint64(ncols) + cols.astype(np.uint64) ^ key)
+    return (h >> np.uint64(11)).astype(np.float64) * 2.0 ** -53 < share
+
+
+def _refine(engine: Callable[[np.ndarray], dict], x: np.ndarray, y: np.ndarray, coarse: int | None = None, *,
+            verify_samples: int, seed: int, max_rounds: int, time_jump: float | None, band: int = 1,
+            stride: int | None = None, origin: tuple[int, int] = (0, 0), total: tuple[int, int] | None = None,
+            ) -> dict:
     """The algorithm of the module docstring on the cell centres x (columns), y (rows).
 
     ``engine(pts)`` labels an (m, 2) array of starts and returns a dict of (m,) arrays
     labels, times, status, n_steps, n_rhs. Internal hook: the tests give a labelling
     function of a known geometry here.
+
+    A window of a larger map (the tiles of :func:`_refine_tiles`): ``stride`` is the coarse
+    lattice's stride, ``origin`` the global (row, column) of the window's first cell and ``total``
+    the map's (rows, columns); the window must start on the coarse lattice and end on it or at the
+    map's last cell, so its lattices are the map's. Each cell is in the random sample with
+    probability ``verify_samples`` / (cells of the map), decided by a hash of its global index.
     """
-    n = x.size
-    shape = (n, n)
-    labels = np.full(shape, UNDECIDED, dtype=np.int32)
+    shape = (y.size, x.size)
+    total = shape if total is None else total
+    s = x.size // coarse if stride is None else int(stride)
+    labels = np.full(shape, UNDECIDED, dtype=np.int8)
     times = np.full(shape, np.nan)
     status = np.full(shape, INFERRED, dtype=np.int8)
-    n_steps = np.zeros(shape, dtype=np.int64)
-    n_rhs = np.zeros(shape, dtype=np.int64)
+    n_steps = np.zeros(shape, dtype=np.int32)
+    n_rhs = np.zeros(shape, dtype=np.int32)
     integrated = np.zeros(shape, dtype=bool)
     tguess = np.zeros(shape) if time_jump is not None else None  # decision times, interpolated where inferred
     known = np.zeros(shape, dtype=bool)
@@ -255,34 +474,41 @@ def _refine(engine: Callable[[np.ndarray], dict], x: np.ndarray, y: np.ndarray, 
         ii, jj = np.nonzero(mask & ~integrated)
         if ii.size:
             res = engine(np.stack([x[jj], y[ii]], axis=-1))
-            labels[ii, jj] = res["labels"]
+            lab = np.asarray(res["labels"])
+            if lab.size and (lab.max() > np.iinfo(np.int8).max):
+                raise ValueError("more than 127 targets: the adaptive map stores labels as int8.")
+            labels[ii, jj] = lab
             times[ii, jj] = res["times"]
             status[ii, jj] = res["status"]
             n_steps[ii, jj] = res["n_steps"]
             n_rhs[ii, jj] = res["n_rhs"]
             integrated[ii, jj] = True
-            known[ii, jj] = True
+            if known is not None:
+                known[ii, jj] = True
             if tguess is not None:
                 tguess[ii, jj] = res["times"]
         return ii, jj
 
-    s = n // coarse
-    lat = _lattice(n, s)
+    lat_r, lat_c = _lattice(shape[0], s), _lattice(shape[1], s)
     m = np.zeros(shape, dtype=bool)
-    m[np.ix_(lat, lat)] = True
+    m[np.ix_(lat_r, lat_c)] = True
     integrate(m)
-    while s > 1:
-        prev = lat
-        s //= 2
-        lat = _lattice(n, s)
-        # for each index of the new lattice, the enclosing indices of the previous one
+    del m
+
+    def enclosing(prev, lat):  # for each index of the new lattice, the enclosing indices of the previous one
         k = np.searchsorted(prev, lat, side="right") - 1
-        lo = prev[k]
-        hi = prev[np.minimum(np.searchsorted(prev, lat, side="left"), prev.size - 1)]
+        return prev[k], prev[np.minimum(np.searchsorted(prev, lat, side="left"), prev.size - 1)]
+
+    while s > 1:
+        prev_r, prev_c = lat_r, lat_c
+        s //= 2
+        lat_r, lat_c = _lattice(shape[0], s), _lattice(shape[1], s)
+        lo_r, hi_r = enclosing(prev_r, lat_r)
+        lo_c, hi_c = enclosing(prev_c, lat_c)
 
         def corners(arr):  # the four corner values of each new lattice cell's block (two 1-D takes each)
-            rlo, rhi = arr.take(lo, axis=0), arr.take(hi, axis=0)
-            return rlo.take(lo, axis=1), rlo.take(hi, axis=1), rhi.take(lo, axis=1), rhi.take(hi, axis=1)
+            rlo, rhi = arr.take(lo_r, axis=0), arr.take(hi_r, axis=0)
+            return rlo.take(lo_c, axis=1), rlo.take(hi_c, axis=1), rhi.take(lo_c, axis=1), rhi.take(hi_c, axis=1)
 
         c00, c01, c10, c11 = corners(labels)
         same = (c00 == c01) & (c00 == c10) & (c00 == c11)
@@ -296,8 +522,8 @@ def _refine(engine: Callable[[np.ndarray], dict], x: np.ndarray, y: np.ndarray, 
             same &= tmax - tmin <= time_jump
             del tmin, tmax
         same &= ~_dilate(~same, 1)  # a block next to a block with differing corners is integrated too
-        full = lat.size == n  # the last level: the sub-lattice is the whole grid (views, masked copies)
-        ix = np.ix_(lat, lat)
+        full = lat_r.size == shape[0] and lat_c.size == shape[1]  # the last level: the whole grid (masked copies)
+        ix = np.ix_(lat_r, lat_c)
         new = ~known if full else ~known[ix]
         todo = np.zeros(shape, dtype=bool)
         inf = new & same
@@ -315,46 +541,56 @@ def _refine(engine: Callable[[np.ndarray], dict], x: np.ndarray, y: np.ndarray, 
                 sub = arr[ix]
                 np.copyto(sub, val, where=inf)
                 arr[ix] = sub
+        del c00, same, new, inf
+        if time_jump is not None:
+            del tmean
         integrate(todo)
-    undecided_inferred = int(np.sum(~integrated & (labels == UNDECIDED)))
+        del todo
+    tguess = known = None  # refinement done: free them (verification needs neither)
+    undecided_inferred = ~integrated & (labels == UNDECIDED)
 
     # verification
-    rng = np.random.default_rng(seed)
-    inferred_idx = np.flatnonzero(~integrated.ravel())
-    n_sample = min(verify_samples, inferred_idx.size)
+    share = min(1.0, verify_samples / (float(total[0]) * float(total[1])))
     check = np.zeros(shape, dtype=bool)
-    if n_sample:
-        check.ravel()[rng.choice(inferred_idx, size=n_sample, replace=False)] = True
+    ii, jj = np.nonzero(~integrated)
+    if share > 0 and ii.size:
+        pick = _sampled(ii + origin[0], jj + origin[1], total[1], seed, share)
+        check[ii[pick], jj[pick]] = True
+    del ii, jj
+    sampled = check.copy()
     check |= ~integrated & _neighbours_differ(labels, integrated, band)
-    disagreements = 0
-    verified = 0
+    verified = np.zeros(shape, dtype=bool)
+    disagreed = np.zeros(shape, dtype=bool)
     rounds = 0
     while check.any() and rounds < max_rounds:
         rounds += 1
         ii, jj = np.nonzero(check & ~integrated)
         guessed = labels[ii, jj].copy()
         integrate(check)
-        verified += ii.size
+        verified[ii, jj] = True
         bad = labels[ii, jj] != guessed
-        disagreements += int(np.sum(bad))
+        disagreed[ii[bad], jj[bad]] = True
         block = np.zeros(shape, dtype=bool)
         for i, j in zip(ii[bad], jj[bad]):
-            (i0, i1), (j0, j1) = _block(i, level[i, j], n), _block(j, level[i, j], n)
+            (i0, i1), (j0, j1) = _block(i, level[i, j], shape[0]), _block(j, level[i, j], shape[1])
             block[i0:i1 + 1, j0:j1 + 1] = True
         integrate(block)
         check = ~integrated & _neighbours_differ(labels, integrated, band)
     unresolved = check & ~integrated
     labels[unresolved] = UNDECIDED
+    n_sample = int(sampled.sum())
     info = {
-        "coarse": int(coarse),
         "integrated_fraction": float(np.mean(integrated)),
-        "verified_samples": int(verified),
-        "random_samples": int(n_sample),
-        "verification_disagreements": int(disagreements),
+        "verified_samples": int(verified.sum()),
+        "random_samples": n_sample,
+        "verification_disagreements": int(disagreed.sum()),
         "verification_rounds": int(rounds),
         "unresolved": int(np.sum(unresolved)),
-        "undecided_inferred": undecided_inferred,
+        "undecided_inferred": int(undecided_inferred.sum()),
         "miss_share_95": (3.0 / n_sample) if n_sample else 1.0,
     }
+    if stride is None:
+        info = {"coarse": int(coarse), **info}
     return dict(labels=labels, times=times, status=status, n_steps=n_steps, n_rhs=n_rhs, integrated=integrated,
-                unresolved=unresolved, info=info)
+                unresolved=unresolved, info=info, masks=dict(sampled=sampled, verified=verified, disagreed=disagreed,
+                                                             undecided_inferred=undecided_inferred))

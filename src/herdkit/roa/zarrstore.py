@@ -1,0 +1,362 @@
+"""Basin maps as Zarr stores: chunked, compressed, checksummed, resumable, opened by xarray as labelled arrays.
+
+Layout of ``MAP.zarr`` (Zarr format 3, one folder)::
+
+    zarr.json                  root group; attributes ``herdkit`` (what the map is: kind, model,
+                               parameters, herdkit version, seed, command, spec hash, ``complete``)
+                               and ``herdkit_chunks`` (per chunk: the SHA-256 of each array's chunk
+                               bytes as stored on disk, and the chunk's counters)
+    labels/                    int8 (N, N), dimensions (y, x), chunks C × C, Zstandard-compressed
+    times/                     float32 (N, N), decision times (NaN where a cell was inferred); optional
+    status/, n_steps/, n_rhs/  int8, int32, int32 (N, N)
+    integrated/, unresolved/   bool (N, N), adaptive maps only
+    x/, y/                     float64 cell centres, the dimension coordinates
+
+``xarray.open_zarr(path)`` gives a Dataset whose ``labels`` is a DataArray with coordinates
+x and y (the cell centres ``xmin + (j + 1/2)(xmax - xmin)/N``).
+
+Completion and integrity: a store is a finished map only once ``herdkit.complete`` is
+true, which is written last; :func:`load_basin` refuses an incomplete store (an
+interrupted run) and verifies every chunk's bytes against its recorded SHA-256. A run
+writing into a store (:func:`herdkit.adaptive_basin` with ``store``) records each chunk
+after its bytes are on disk (Zarr's local store writes every key by temporary file and
+rename), so after an interruption the store holds exactly the recorded chunks, and
+``resume`` computes the others again, together with any recorded chunk whose bytes no
+longer match their checksum.
+
+``.npz`` (:meth:`herdkit.BasinResult.save`) stays the format of small maps; from
+:data:`ZARR_RECOMMENDED_CELLS` cells (2048², 4.2 million) on, Zarr is recommended: it
+is chunked (a map is written and resumed chunk by chunk), each chunk is verified, and
+xarray and dask read parts of it without loading the whole map.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import math
+import os
+import shutil
+import tempfile
+import warnings
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from .._io import check_path_name, current_command
+from .._version import __version__
+
+__all__ = ["save_basin_zarr", "load_basin", "save_basin", "ZarrMapWriter", "ZARR_RECOMMENDED_CELLS",
+           "DEFAULT_CHUNK", "STORE_KIND"]
+
+STORE_KIND = "herdkit-basin-map"
+FORMAT_VERSION = 1
+DEFAULT_CHUNK = 1024
+"""Cells per chunk side of a saved map (1024² cells: 1 MiB of int8 labels before compression)."""
+ZARR_RECOMMENDED_CELLS = 2048 * 2048
+"""From this many cells on, ``herdkit basin --out`` suggests a ``.zarr`` store over an ``.npz``."""
+
+DTYPES = {"labels": np.int8, "times": np.float32, "status": np.int8, "n_steps": np.int32, "n_rhs": np.int32,
+          "integrated": np.bool_, "unresolved": np.bool_}
+MAP_ARRAYS = ("labels", "times", "status", "n_steps", "n_rhs")
+ADAPTIVE_ARRAYS = ("integrated", "unresolved")
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        f = float(obj)
+        return f if math.isfinite(f) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
+def spec_digest(spec: Mapping[str, Any]) -> str:
+    """SHA-256 of the canonical JSON of what a store computes (its arguments)."""
+    return _sha256(json.dumps(_jsonable(spec), sort_keys=True, separators=(",", ":"), allow_nan=False).encode())
+
+
+def _consolidate(path: Path) -> None:
+    import zarr
+
+    with warnings.catch_warnings():  # consolidated metadata is a zarr-python extension of format 3
+        warnings.simplefilter("ignore")
+        zarr.consolidate_metadata(str(path))
+
+
+def _is_herdkit_store(path: Path) -> bool:
+    try:
+        meta = json.loads((path / "zarr.json").read_text())
+        return meta.get("attributes", {}).get("herdkit", {}).get("kind") == STORE_KIND
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+def _check_store_path(path: str | os.PathLike, argument: str) -> Path:
+    p = check_path_name(path, argument=argument)
+    if p.suffix.lower() != ".zarr":
+        raise ValueError(f"`{argument}` must end in .zarr (a Zarr store folder), got {str(p)!r}.")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise ValueError(f"`{argument}`: folder {str(parent)!r} does not exist; create it or choose another path.")
+    if p.exists() and not p.is_dir():
+        raise ValueError(f"`{argument}` {str(p)!r} is a file, not a Zarr store folder; choose another path.")
+    return p
+
+
+class ZarrMapWriter:
+    """A basin map written chunk by chunk into a Zarr store (resumable; see the module docstring).
+
+    Use :meth:`open`, then :meth:`done` / :meth:`write` per chunk, then :meth:`finish`.
+    Chunk ``(a, b)`` covers rows ``a·C … (a+1)·C`` and columns ``b·C … (b+1)·C``.
+    """
+
+    def __init__(self, path: Path, group, chunk: int, names: tuple[str, ...]):
+        self.path, self.group, self.chunk, self.names = path, group, chunk, names
+
+    @classmethod
+    def open(cls, path: str | os.PathLike, *, spec: Mapping[str, Any], x: np.ndarray, y: np.ndarray, chunk: int,
+             names: tuple[str, ...], resume: bool = False, argument: str = "store") -> "ZarrMapWriter":
+        """Create the store, or reopen it to resume (refused, store untouched, if it was made for another map)."""
+        import zarr
+
+        p = _check_store_path(path, argument)
+        digest = spec_digest(spec)
+        if p.exists() and any(p.iterdir()):
+            if not _is_herdkit_store(p):
+                raise ValueError(f"`{argument}` {str(p)!r} is a folder that holds no herdkit basin map; choose a new "
+                                 f"path ending in .zarr.")
+            group = zarr.open_group(str(p), mode="r+")
+            meta = dict(group.attrs["herdkit"])
+            if meta.get("hash") != digest:
+                old = meta.get("spec", {})
+                diff = sorted(k for k in set(old) | set(spec) if _jsonable(old.get(k)) != _jsonable(spec.get(k)))
+                raise ValueError(f"`{argument}` {str(p)!r} holds another map (it differs in {', '.join(diff) or 'its specification'}); "
+                                 f"resuming needs the same arguments, so rerun with those or choose another path "
+                                 f"(the store was left untouched).")
+            if not resume:
+                state = "a complete map" if meta.get("complete") else (
+                    f"{len(group.attrs.get('herdkit_chunks', {}))} finished chunks of this map")
+                raise ValueError(f"`{argument}` {str(p)!r} already holds {state}; pass resume (--resume) to continue "
+                                 f"or check it, or choose another path.")
+            return cls(p, group, int(meta["chunk"]), tuple(meta["arrays"]))
+        n_r, n_c = y.size, x.size
+        group = zarr.open_group(str(p), mode="w", zarr_format=3)
+        for name in names:
+            group.create_array(name, shape=(n_r, n_c), chunks=(chunk, chunk), dtype=DTYPES[name],
+                               dimension_names=["y", "x"], fill_value=np.zeros((), DTYPES[name]).item(),
+                               config={"write_empty_chunks": True})
+        for name, values in (("x", x), ("y", y)):
+            arr = group.create_array(name, shape=values.shape, chunks=values.shape, dtype=np.float64,
+                                     dimension_names=[name])
+            arr[:] = values
+            arr.attrs["description"] = f"cell centres ({name})"
+        group.attrs["herdkit"] = _jsonable({
+            "kind": STORE_KIND, "format_version": FORMAT_VERSION, "version": __version__, "hash": digest,
+            "spec": dict(spec), "chunk": chunk, "arrays": list(names), "complete": False,
+            "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"), "command": current_command(),
+        })
+        group.attrs["herdkit_chunks"] = {}
+        return cls(p, group, chunk, tuple(names))
+
+    # ------------------------------------------------------------------ chunks
+    def chunk_file(self, name: str, key: tuple[int, ...]) -> Path:
+        return self.path / name / "c" / Path(*map(str, key))
+
+    def _digest(self, name: str, key: tuple[int, ...]) -> str | None:
+        try:
+            return _sha256(self.chunk_file(name, key).read_bytes())
+        except OSError:
+            return None
+
+    def records(self) -> dict:
+        return dict(self.group.attrs.get("herdkit_chunks", {}))
+
+    def done(self, key: tuple[int, int]) -> dict | None:
+        """The record of chunk ``key`` if it is written and every array's bytes match their checksum, else None."""
+        rec = self.records().get(f"{key[0]}.{key[1]}")
+        if not rec:
+            return None
+        for name in self.names:
+            if self._digest(name, key) != rec["sha256"].get(name):
+                return None
+        return rec
+
+    def corrupt(self) -> list[str]:
+        """Chunks (``"a.b"`` or an array name) whose bytes do not match their recorded SHA-256."""
+        bad = []
+        for k, rec in self.records().items():
+            key = tuple(int(v) for v in k.split("."))
+            if any(self._digest(name, key) != rec["sha256"].get(name) for name in self.names):
+                bad.append(k)
+        coords = self.group.attrs["herdkit"].get("coordinates_sha256", {})
+        bad += [name for name, h in coords.items() if self._digest(name, (0,)) != h]
+        return bad
+
+    def write(self, key: tuple[int, int], arrays: Mapping[str, np.ndarray], counts: Mapping[str, Any]) -> None:
+        """Write chunk ``key`` of every array, then record its checksums (the record marks it finished)."""
+        a, b = key
+        rows = slice(a * self.chunk, a * self.chunk + arrays["labels"].shape[0])
+        cols = slice(b * self.chunk, b * self.chunk + arrays["labels"].shape[1])
+        for name in self.names:
+            self.group[name][rows, cols] = np.asarray(arrays[name], dtype=DTYPES[name])
+        rec = {"sha256": {name: self._digest(name, key) for name in self.names}, "counts": _jsonable(dict(counts))}
+        chunks = self.records()
+        chunks[f"{a}.{b}"] = rec
+        self.group.attrs["herdkit_chunks"] = chunks
+
+    def read(self, key: tuple[int, int], shape: tuple[int, int]) -> dict[str, np.ndarray]:
+        a, b = key
+        sl = (slice(a * self.chunk, a * self.chunk + shape[0]), slice(b * self.chunk, b * self.chunk + shape[1]))
+        return {name: self.group[name][sl] for name in self.names}
+
+    def finish(self, metadata: Mapping[str, Any]) -> Path:
+        """Record the map's metadata and mark the store complete (last), then consolidate its metadata."""
+        meta = dict(self.group.attrs["herdkit"])
+        meta.update(_jsonable(dict(metadata)))
+        meta["coordinates_sha256"] = {name: self._digest(name, (0,)) for name in ("x", "y")}
+        meta["complete"] = True
+        self.group.attrs["herdkit"] = meta
+        _consolidate(self.path)
+        return self.path
+
+
+def _metadata(result, command: str | None) -> dict:
+    from .basin import _jsonable as basin_jsonable
+
+    meta = {"result": "herdkit.AdaptiveBasinResult" if getattr(result, "integrated", None) is not None
+            else "herdkit.BasinResult", **basin_jsonable(result.summary())}
+    meta["parameters"] = meta.get("params")
+    meta["seed"] = result.info.get("seed")
+    meta["herdkit_version"] = __version__
+    meta["command"] = command if command is not None else current_command()
+    return meta
+
+
+def save_basin_zarr(result, path: str | os.PathLike, *, chunk: int = DEFAULT_CHUNK, times: bool = True,
+                    command: str | None = None) -> Path:
+    """Write a basin map to the Zarr store ``path`` (a folder ending in ``.zarr``), atomically.
+
+    Parameters
+    ----------
+    result : BasinResult or AdaptiveBasinResult
+    path : path ending in .zarr
+        Written into a temporary folder beside it and renamed into place once complete;
+        an existing herdkit map there is replaced, any other existing folder refused.
+    chunk : int
+        Cells per chunk side.
+    times : bool
+        Store the decision times (float32); without them :func:`load_basin` gives NaN.
+    command : str, optional
+        The command line recorded as provenance (default: the running one).
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
+        raise ValueError(f"`chunk` must be a positive integer (cells per chunk side), got {chunk!r}.")
+    p = _check_store_path(path, "path")
+    if p.exists() and any(p.iterdir()) and not _is_herdkit_store(p):
+        raise ValueError(f"`path` {str(p)!r} is a folder that holds no herdkit basin map; choose a new path "
+                         f"ending in .zarr.")
+    adaptive = getattr(result, "integrated", None) is not None
+    names = tuple(n for n in MAP_ARRAYS if times or n != "times") + (ADAPTIVE_ARRAYS if adaptive else ())
+    n_r, n_c = result.labels.shape
+    tmp = Path(tempfile.mkdtemp(dir=p.parent if str(p.parent) else ".", prefix=f".{p.name}.", suffix=".tmp"))
+    try:
+        target = tmp / "map.zarr"
+        writer = ZarrMapWriter.open(target, spec={"saved": True}, x=result.x, y=result.y, chunk=int(chunk),
+                                    names=names)
+        for a in range(0, -(-n_r // chunk)):
+            for b in range(0, -(-n_c // chunk)):
+                sl = (slice(a * chunk, (a + 1) * chunk), slice(b * chunk, (b + 1) * chunk))
+                writer.write((a, b), {name: getattr(result, name)[sl] for name in names}, {})
+        writer.finish(_metadata(result, command))
+        old = None
+        if p.exists():
+            old = Path(tempfile.mkdtemp(dir=tmp, prefix="old-"))
+            os.replace(p, old / "map.zarr")
+        os.replace(target, p)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return p
+
+
+def save_basin(result, path: str | os.PathLike, *, command: str | None = None) -> Path:
+    """Save by suffix: ``.zarr`` → :func:`save_basin_zarr`, ``.npz`` → the result's own ``save`` (+ JSON sidecar)."""
+    if Path(path).suffix.lower() == ".zarr":
+        return save_basin_zarr(result, path, command=command)
+    return result.save(path, command=command)
+
+
+def _result_from(meta: Mapping[str, Any], arrays: Mapping[str, np.ndarray]):
+    """A BasinResult (AdaptiveBasinResult with masks) from stored metadata and arrays."""
+    from ..model import Model
+    from ..params import HerdingParams
+    from .adaptive import ADAPTIVE_INFO, AdaptiveBasinResult
+    from .basin import BasinResult, _paper_or_model
+
+    info = {k: meta[k] for k in ("settle_tol", "collision_distance", "leader_settle_time", "workers", "basin_note",
+                                 "seed", *ADAPTIVE_INFO) if meta.get(k) is not None}
+    label = meta.get("basin_label")
+    label = None if label is None or int(label) < 0 else int(label)
+    adaptive = "integrated" in arrays
+    extra = {"integrated": arrays["integrated"], "unresolved": arrays["unresolved"]} if adaptive else {}
+    shape = arrays["labels"].shape
+    times = arrays["times"] if "times" in arrays else np.full(shape, np.nan, dtype=np.float32)
+    return (AdaptiveBasinResult if adaptive else BasinResult)(
+        case=meta["case"],
+        params=(HerdingParams.from_dict(meta["params"]) if meta.get("params")
+                else _paper_or_model(Model.from_dict(meta["model"]))),
+        kappa=meta["kappa"], psi0=meta["psi0"], extent=tuple(meta["extent"]),
+        x=np.asarray(arrays["x"]), y=np.asarray(arrays["y"]), labels=arrays["labels"], times=times,
+        status=arrays["status"], n_steps=arrays["n_steps"], n_rhs=arrays["n_rhs"], equilibria=meta["equilibria"],
+        basin_label=label, t_final=float(meta["t_final"]), rtol=float(meta["rtol"]), atol=float(meta["atol"]),
+        seconds=float(meta["seconds"]) if meta.get("seconds") is not None else math.nan, info=info, **extra)
+
+
+def load_basin(path: str | os.PathLike, *, verify: bool = True):
+    """Load a basin map saved as ``.npz`` (+ sidecar) or as a Zarr store (``.zarr``), masks included.
+
+    A Zarr store must be complete (an interrupted run's store is refused with how to resume
+    it) and, with ``verify``, every chunk's bytes must match their recorded SHA-256
+    (ValueError naming the damaged chunks otherwise). An ``.npz`` of an adaptive map gives an
+    :class:`herdkit.AdaptiveBasinResult` with its ``integrated`` and ``unresolved`` masks.
+    """
+    p = Path(path)
+    if p.suffix.lower() != ".zarr":
+        from .._io import load_npz_with_sidecar
+
+        arrays, meta = load_npz_with_sidecar(p)
+        if meta.get("kind") != "herdkit.BasinResult":
+            raise ValueError(f"{str(p)!r} does not hold a herdkit basin map.")
+        return _result_from(meta, arrays)
+    import zarr
+
+    if not p.is_dir() or not _is_herdkit_store(p):
+        raise ValueError(f"`path` {str(p)!r} is not a herdkit basin map store (no herdkit metadata in zarr.json).")
+    group = zarr.open_group(str(p), mode="r")
+    meta = dict(group.attrs["herdkit"])
+    if not meta.get("complete"):
+        raise ValueError(f"`path` {str(p)!r} is an unfinished map ({len(group.attrs.get('herdkit_chunks', {}))} "
+                         f"chunks written): rerun the command that made it with resume (--resume) to finish it.")
+    if verify:
+        bad = ZarrMapWriter(p, group, int(meta["chunk"]), tuple(meta["arrays"])).corrupt()
+        if bad:
+            raise ValueError(f"`path` {str(p)!r}: chunk(s) {', '.join(bad[:8])} do not match their SHA-256 checksum "
+                             f"(altered on disk); rerun with resume (--resume) to recompute them.")
+    arrays = {name: group[name][...] for name in (*meta["arrays"], "x", "y")}
+    return _result_from(meta, arrays)
