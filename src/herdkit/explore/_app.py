@@ -129,7 +129,7 @@ class Explorer:
         def slider(name, label, start, end, step, cls=pn.widgets.FloatSlider):
             value = getattr(s, name)
             # a start value outside the usual range widens it (never clamped)
-            return cls(name=label, start=min(start, value), end=max(end, value), step=step, value=value,
+            return cls(label=label, start=min(start, value), end=max(end, value), step=step, value=value,
                        sizing_mode="stretch_width")
 
         c: dict[str, Any] = {
@@ -138,24 +138,24 @@ class Explorer:
             "R": slider("R", "R: initial pursuer radius", 0.2, 5.0, 0.05),
             "k1": slider("k1", "k1: spiral gain (0 = circle law)", 0.0, 3.0, 0.05),
             "kappa": slider("kappa", "κ: leader's initial radius", 0.05, 4.0, 0.05),
-            "law": pn.widgets.Select(name="evader law s(d)", options=list(LAW_NAMES), value=s.law,
+            "law": pn.widgets.Select(label="evader law s(d)", options=list(LAW_NAMES), value=s.law,
                                      sizing_mode="stretch_width"),
             "p": slider("p", "p: exponent (inverse-power, saturated)", 0.5, 4.0, 0.1),
             "length": slider("length", "length: decay length (exponential)", 0.1, 5.0, 0.05),
             "v_max": slider("v_max", "v_max: top speed (saturated)", 0.1, 5.0, 0.05),
             "noise": slider("noise", "σ_e: evader noise", 0.0, 0.5, 0.005),
             "evaders": slider("evaders", "evaders", 1, LIMITS["evaders"], 1, pn.widgets.IntSlider),
-            "seed": pn.widgets.IntInput(name="seed (followers' starts and noise)", value=s.seed, start=0,
+            "seed": pn.widgets.IntInput(label="seed (followers' starts and noise)", value=s.seed, start=0,
                                         sizing_mode="stretch_width"),
             "t_final": slider("t_final", "t_final: length of the run and of the basin's integrations",
                               5.0, LIMITS["t_final"], 5.0),
-            "grid": pn.widgets.Select(name="basin grid N (N × N cells)",
+            "grid": pn.widgets.Select(label="basin grid N (N × N cells)",
                                       options=sorted({*GRIDS, s.grid}), value=s.grid, sizing_mode="stretch_width"),
         }
         self.controls = c
-        self.basin_toggle = pn.widgets.Checkbox(name="compute the basin map", value=basin_on)
+        self.basin_toggle = pn.widgets.Checkbox(label="compute the basin map", value=basin_on)
         self.frame = pn.widgets.RadioButtonGroup(options=list(FRAMES), value=next(iter(FRAMES)))
-        self.player = pn.widgets.Player(name="time", start=0, end=1, value=0, interval=80, loop_policy="loop",
+        self.player = pn.widgets.Player(label="time", start=0, end=1, value=0, interval=80, loop_policy="loop",
                                         show_loop_controls=False, sizing_mode="stretch_width")
         for w in c.values():
             w.param.watch(self._changed, "value")
@@ -170,7 +170,7 @@ class Explorer:
         takes = _LAW_TAKES[self.controls["law"].value]
         for name in ("p", "length", "v_max"):
             self.controls[name].disabled = name not in takes
-        self.controls["kappa"].name = ("κ: leader's initial radius" if self.controls["k1"].value > 0
+        self.controls["kappa"].label = ("κ: leader's initial radius" if self.controls["k1"].value > 0
                                        else "κ: leader's initial radius (no role in the circle law's equilibria)")
 
     def set(self, **values: Any) -> None:
