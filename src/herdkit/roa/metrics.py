@@ -32,10 +32,11 @@ k_max from the map's edge (the same cells for every k), for k = 1, 2, 4, …, k_
 least-squares slope of log f against log k, with the two-sided t interval of the slope
 (n − 2 degrees of freedom for n scales).
 
-**Box-counting dimension of the boundary.** A boundary cell has one of its four neighbours with
-another label. For box sizes s = 2, 4, …, s_max cells, B(s) counts the aligned s × s boxes that
-hold a boundary cell; the dimension is minus the least-squares slope of log B against log s, with
-the same t interval. (Size 1 is left out: a boundary is two cells thick on a grid.)
+**Box-counting dimension of the boundary.** A boundary cell is one whose upper or right neighbour
+has another label (each edge between two labels marks one cell). For box sizes s = 2, 4, …, s_max
+cells, B(s) counts the aligned s × s boxes that hold a boundary cell; the dimension is minus the
+least-squares slope of log B against log s, with the same t interval. (Size 1, the cells
+themselves, is left out: at that scale the raster's staircase is measured, not the boundary.)
 """
 
 from __future__ import annotations
@@ -204,15 +205,14 @@ def uncertain_fractions(labels: np.ndarray, shifts: list[int]) -> tuple[np.ndarr
 
 
 def boundary_cells(labels: np.ndarray) -> np.ndarray:
-    """Bool map: the cells with a row or column neighbour of another label."""
+    """Bool map: the cells whose upper (next row) or right (next column) neighbour has another label.
+
+    Each edge between two labels marks one cell, so a straight boundary is one cell thick.
+    """
     lab = np.asarray(labels)
     b = np.zeros(lab.shape, dtype=bool)
-    dv = lab[1:] != lab[:-1]
-    b[1:] |= dv
-    b[:-1] |= dv
-    dh = lab[:, 1:] != lab[:, :-1]
-    b[:, 1:] |= dh
-    b[:, :-1] |= dh
+    b[:-1] |= lab[1:] != lab[:-1]
+    b[:, :-1] |= lab[:, 1:] != lab[:, :-1]
     return b
 
 
@@ -598,7 +598,8 @@ def basin_stability(
     delta = check_collision_distance(params, collision_distance)
     xmin, xmax, ymin, ymax = ext
     rng = np.random.default_rng(seed)
-    pts = np.column_stack([rng.uniform(xmin, xmax, samples), rng.uniform(ymin, ymax, samples)])
+    # one (samples, 2) draw: the first m starts of a larger sample are the m-start sample of the same seed
+    pts = np.array([xmin, ymin]) + rng.random((samples, 2)) * np.array([xmax - xmin, ymax - ymin])
     common = dict(t_final=t_final, rtol=rtol, atol=atol, settle_tol=tol, collision_distance=delta)
     t0 = time.perf_counter()
     # the extent's corners: the follower case's escape radius then bounds every start in the extent
