@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import shutil
 import signal
 import socket
 import subprocess
@@ -226,7 +227,22 @@ def test_busy_port_is_refused_with_one_line(capsys):
     assert "Traceback" not in captured.out + captured.err
 
 
-def test_served_page_answers_over_http_and_ctrl_c_stops_it():
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def _chromium_console(url: str, profile) -> tuple[int, list[str]]:
+    """Open ``url`` in headless Chromium (as tests/test_report_browser.py does); its exit code and console lines."""
+    cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+           "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run",
+           f"--user-data-dir={profile}", "--enable-logging=stderr", "--v=0", "--virtual-time-budget=8000",
+           "--dump-dom", url]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    return proc.returncode, [line for line in proc.stderr.splitlines() if ":CONSOLE" in line]
+
+
+def test_served_page_answers_over_http_renders_in_chromium_and_ctrl_c_stops_it(tmp_path):
+    # a required tool, not an optional one: the test fails (never skips) without it
+    assert CHROMIUM is not None, "this test needs Debian's chromium: apt-get install chromium (.ci/run installs it)"
     port = _free_port()
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen([sys.executable, "-m", "herdkit", "explore", "--port", str(port), "--no-browser",
@@ -240,6 +256,12 @@ def test_served_page_answers_over_http_and_ctrl_c_stops_it():
             status, page = resp.status, resp.read().decode()
         assert status == 200
         assert "<title>herdkit explore</title>" in page
+        # the page in a browser: Bokeh connects its websocket (the session builds the app) and logs no error
+        code, console = _chromium_console(f"http://127.0.0.1:{port}/", tmp_path / "profile")
+        assert code == 0
+        assert any("Websocket connection 0 is now open" in line for line in console), console
+        bad = [line for line in console if not re.search(r":INFO:CONSOLE", line) or "rror" in line]
+        assert not bad, bad
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=30)
     finally:
@@ -248,7 +270,7 @@ def test_served_page_answers_over_http_and_ctrl_c_stops_it():
             proc.wait()
     assert proc.returncode == 0, err
     assert out.strip() == "herdkit explore: stopped."
-    assert "Traceback" not in err
+    assert "Traceback" not in err and "ERROR" not in err, err
 
 
 def test_settings_validation_names_the_setting():
