@@ -158,7 +158,7 @@ def test_weierstrass_boundary_has_a_fractal_exponent():
         alphas.append(m.uncertainty_exponent)
         boxes.append(m.boundary_dimension)
     assert alphas[0] > alphas[1] > alphas[2]
-    # box counting over boxes of 2-64 cells sees a dimension above 1 but short of D (observed 1.12, 1.21, 1.32):
+    # box counting over boxes of 2-64 cells sees a dimension above 1 but short of D (observed 1.14, 1.24, 1.36):
     # the graph rises by a few cells per column, so small boxes see its staircase; the test asks for > 1 and the order
     assert 1.08 < boxes[0] < boxes[1] < boxes[2] < 1.4
 
