@@ -47,6 +47,7 @@ def test_straight_boundary_uncertain_fraction_is_the_exact_count():
     # the same boundary along rows: the same numbers
     t = basin_metrics(labels.T.copy())
     assert t.uncertain_fraction == m.uncertain_fraction and t.box_counts == m.box_counts
+    assert basin_metrics(labels.astype(bool)).uncertain_fraction == m.uncertain_fraction  # a bool map is 0/1
     # fractions: 63 of 128 columns are label 1
     assert m.fractions == {0: 65 / 128, 1: 63 / 128}
     assert m.fraction is None and m.basin_label is None  # a bare array has no basin label

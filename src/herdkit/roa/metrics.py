@@ -128,15 +128,17 @@ def check_metrics_grid(shape: Any, *, box: Any = DEFAULT_BOX, max_shift: Any = N
 
 def _labels_of(result: Any) -> np.ndarray:
     lab = result.labels if isinstance(result, BasinResult) else result
-    if isinstance(lab, (list, tuple)):
-        lab = np.asarray(lab)
+    if isinstance(lab, (list, tuple)) or (not isinstance(lab, np.ndarray) and hasattr(lab, "__array__")):
+        lab = np.asarray(lab)  # a nested list, or an array-like such as a Zarr array
     if not isinstance(lab, np.ndarray):
         raise TypeError(f"`result` must be a BasinResult or a 2-D integer array of labels, got {type(result).__name__}.")
     if lab.ndim != 2:
         raise ValueError(f"`result` must be a 2-D map of labels, got an array of shape {lab.shape}.")
-    if not (np.issubdtype(lab.dtype, np.integer) or lab.dtype == bool):
+    if lab.dtype == bool:
+        return lab.astype(np.int8)
+    if not np.issubdtype(lab.dtype, np.integer):
         raise TypeError(f"`result` labels must be integers, got dtype {lab.dtype}.")
-    return lab.astype(np.int64)
+    return lab
 
 
 def _t_quantile(confidence: float, dof: int) -> float:
@@ -160,11 +162,11 @@ def _fit_slope(x: np.ndarray, y: np.ndarray, confidence: float) -> tuple[float, 
 def _box_entropy(lab: np.ndarray, box: int) -> tuple[float, float | None, int, int, int]:
     """(S_b, S_bb, boxes, boundary boxes, cells used) with boxes of ``box`` × ``box`` cells."""
     nr, nc = lab.shape[0] // box, lab.shape[1] // box
-    blocks = lab[:nr * box, :nc * box].reshape(nr, box, nc, box).transpose(0, 2, 1, 3).reshape(nr * nc, box * box)
-    entropy = np.zeros(nr * nc)
-    mixed = np.zeros(nr * nc, dtype=bool)
-    for value in np.unique(blocks):
-        p = np.mean(blocks == value, axis=1)
+    cut = lab[:nr * box, :nc * box]
+    entropy = np.zeros((nr, nc))
+    mixed = np.zeros((nr, nc), dtype=bool)
+    for value in np.unique(cut):
+        p = (cut == value).reshape(nr, box, nc, box).sum(axis=(1, 3)) / (box * box)
         has = (p > 0) & (p < 1)
         entropy[has] -= p[has] * np.log(p[has])
         mixed |= has
