@@ -203,7 +203,7 @@ class HerdingConfig:
         v = self.max_speed
         if not (abs(a[0]) <= v and abs(a[1]) <= v):
             raise ValueError(f"`{name}` = {a.tolist()} lies outside the action space [-{v:g}, {v:g}]^2 (`max_speed`); "
-                             f"clip it first, e.g. with gymnasium.wrappers.ClipAction.")
+                             f"clip it first, for example with gymnasium.wrappers.ClipAction.")
         return a
 
     def outcome(self, status: int, farthest: float, pursuer: np.ndarray, steps: int) -> str:
@@ -420,7 +420,7 @@ def _options_flock(c: HerdingConfig, options: dict | None) -> np.ndarray | None:
     if options is None:
         return None
     if not isinstance(options, dict):
-        raise TypeError(f"`options` must be a dict (e.g. {{'evaders': flock}}) or None, got {type(options).__name__}.")
+        raise TypeError(f"`options` must be a dict (such as {{'evaders': flock}}) or None, got {type(options).__name__}.")
     unknown = set(options) - {"evaders"}
     if unknown:
         raise ValueError(f"unknown reset option {sorted(map(str, unknown))[0]!r}; the only option is 'evaders' "

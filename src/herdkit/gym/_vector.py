@@ -151,7 +151,7 @@ class HerdingVectorEnv(VectorEnv):
         if options is None:
             return None
         if not isinstance(options, dict):
-            raise TypeError(f"`options` must be a dict (e.g. {{'evaders': flock}}) or None, got "
+            raise TypeError(f"`options` must be a dict (such as {{'evaders': flock}}) or None, got "
                             f"{type(options).__name__}.")
         unknown = set(options) - {"evaders"}
         if unknown:
@@ -181,7 +181,7 @@ class HerdingVectorEnv(VectorEnv):
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
             raise ValueError(f"`actions[{i}]` = {a[i].tolist()} lies outside the action space [-{v:g}, {v:g}]^2 "
-                             f"(`max_speed`); clip it first, e.g. with gymnasium.wrappers.vector.ClipAction.")
+                             f"(`max_speed`); clip it first, for example with gymnasium.wrappers.vector.ClipAction.")
         return a
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
