@@ -54,14 +54,12 @@ from ..params import HerdingParams, check_collision_distance
 from .basin import BYTES_PER_CELL, COLLIDED, ESCAPED, UNDECIDED, BasinResult
 
 __all__ = ["basin_metrics", "BasinMetrics", "basin_entropy", "basin_stability", "BasinStability", "check_metrics_grid",
-           "label_name", "DEFAULT_BOX", "DEFAULT_CONFIDENCE"]
+           "uncertain_fractions", "boundary_cells", "box_counts", "label_name", "DEFAULT_BOX", "DEFAULT_CONFIDENCE"]
 
 DEFAULT_BOX = 5
 """Side ε of the basin-entropy boxes in cells (Daza et al. 2016 use ε = 5)."""
 DEFAULT_CONFIDENCE = 0.95
 """Confidence level of the intervals of the fitted exponents."""
-MIN_SCALES = 3
-"""Fewest scales a slope with a confidence interval is fitted on (n − 2 ≥ 1 degrees of freedom)."""
 
 
 def label_name(label: int) -> str:
@@ -303,7 +301,8 @@ class BasinMetrics:
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict; per-label values are keyed by :func:`label_name`."""
         def per_label(d):
-            return {label_name(k): v for k, v in sorted(d.items(), key=lambda kv: -kv[0] if kv[0] < 0 else kv[0])}
+            # equilibria in order, then undecided, escaped, collided
+            return {label_name(k): v for k, v in sorted(d.items(), key=lambda kv: (kv[0] < 0, abs(kv[0])))}
 
         def pair(iv):
             return None if iv is None else [float(iv[0]), float(iv[1])]
