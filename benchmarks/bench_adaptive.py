@@ -1,4 +1,4 @@
-"""Boundary-adaptive basin maps (herdkit.adaptive_basin) on workload W1.
+"""Boundary-adaptive basin maps (herdkit.adaptive_basin) on workload W1, with peak memory.
 
 W1: the follower basin S^i of the paper's Fig 3 (spiral law k=1, k1=1, R=2, ω=2; the leader at
 (1, 0); grid over [−2, 2]², rtol 1e-8, atol 1e-10, t_final 100).
@@ -6,18 +6,25 @@ W1: the follower basin S^i of the paper's Fig 3 (spiral law k=1, k1=1, R=2, ω=2
 Prints, measured in the same run:
 * W1 at 1024²: hk.basin (brute force) and hk.adaptive_basin, wall times and their ratio, the
   share of cells the adaptive map integrated, and whether the two maps agree cell for cell;
-* W1 at 4096²: hk.adaptive_basin alone (brute force would take ~16× the 1024² time), wall time
-  against the target of 20 s on 2 cores.
+* W1 at each ``--big`` size (default 4096; 16384 with ``--big 4096 16384``): hk.adaptive_basin
+  alone, each in its own process so that its peak resident memory (ru_maxrss) is its own: wall
+  time, peak RSS, trajectories integrated, the brute-force time estimated from the 1024² rate
+  (per-trajectory cost measured above × N²) and the ratio against it; targets 20 s at 4096² and
+  5 min at 16384² on 2 cores. ``--store DIR`` also writes each big map into DIR/w1_N.zarr as it is
+  computed (tile by tile).
 
 Usage::
 
-    python benchmarks/bench_adaptive.py [--grid 1024] [--big 4096] [--workers 2]
+    python benchmarks/bench_adaptive.py [--grid 1024] [--big 4096 16384] [--workers 2] [--store DIR]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import resource
+import subprocess
 import sys
 import time
 
@@ -27,21 +34,40 @@ import herdkit as hk
 
 P = hk.HerdingParams(k=1.0, omega=2.0, R=2.0, k1=1.0)
 KW = dict(kappa=1.0, psi0=0.0, extent=(-2.0, 2.0, -2.0, 2.0), t_final=100.0, rtol=1e-8, atol=1e-10)
+TARGETS = {4096: 20.0, 16384: 300.0}
 
 
-def _adaptive_line(res, wall: float) -> str:
-    i = res.info
-    return (f"{wall:.2f} s wall, {i['integrated_fraction']:.2%} of cells integrated (coarse {i['coarse']}), "
-            f"{i['verified_samples']} verified ({i['random_samples']} at random), "
-            f"{i['verification_disagreements']} disagreements, {i['unresolved']} unresolved")
+def _adaptive_line(info: dict, wall: float) -> str:
+    return (f"{wall:.2f} s wall, {info['integrated_fraction']:.2%} of cells integrated (coarse {info['coarse']}, "
+            f"tile {info['tile']}, halo {info['halo']}), {info['verified_samples']} verified "
+            f"({info['random_samples']} at random), {info['verification_disagreements']} disagreements, "
+            f"{info['unresolved']} unresolved")
+
+
+def _one(n: int, workers, store) -> None:
+    """Child process: one adaptive map; prints one JSON line."""
+    hk.basin(P, "follower", grid=4, **KW)  # compile / load the cache outside the timing
+    t0 = time.perf_counter()
+    kw = dict(store=os.path.join(store, f"w1_{n}.zarr")) if store else {}
+    res = hk.adaptive_basin(P, "follower", grid=n, workers=workers, **KW, **kw)
+    wall = time.perf_counter() - t0
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # kilobytes on Linux
+    info = {k: v for k, v in res.info.items() if isinstance(v, (int, float, str, bool, type(None)))}
+    print(json.dumps({"wall": wall, "rss": rss, "fraction": res.fraction, "info": info,
+                      "trajectories": int(res.integrated.sum()), "load": os.getloadavg()[0]}))
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--grid", type=int, default=1024)
-    ap.add_argument("--big", type=int, default=4096, help="adaptive-only grid (0: skip)")
+    ap.add_argument("--big", type=int, nargs="*", default=[4096], help="adaptive-only grids (none: skip)")
     ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--store", default=None, help="folder for the big maps' Zarr stores")
+    ap.add_argument("--one", type=int, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.one is not None:
+        _one(args.one, args.workers, args.store)
+        return
     print(f"machine: {os.cpu_count()} cores, load average before start {os.getloadavg()[0]:.2f}")
     t0 = time.perf_counter()
     hk.basin(P, "follower", grid=4, **KW)  # compile / load the cache
@@ -55,24 +81,29 @@ def main() -> None:
     t0 = time.perf_counter()
     res = hk.adaptive_basin(P, "follower", grid=n, workers=args.workers, **KW)
     t_ad = time.perf_counter() - t0
-    print(f"W1 {n}^2 adaptive (hk.adaptive_basin): {_adaptive_line(res, t_ad)}")
+    print(f"W1 {n}^2 adaptive (hk.adaptive_basin): {_adaptive_line(res.info, t_ad)}")
     differ = int(np.sum(res.labels != ref.labels))
     print(f"W1 {n}^2: speed-up brute force / adaptive {t_ref / t_ad:.1f}x; cell-for-cell equal: "
           f"{'YES' if differ == 0 else 'NO'} ({differ} of {n * n} cells differ)")
+    per_cell = t_ref / (n * n)
     del ref, res
-
-    if args.big:
-        m = args.big
-        t0 = time.perf_counter()
-        big = hk.adaptive_basin(P, "follower", grid=m, workers=args.workers, **KW)
-        t_big = time.perf_counter() - t0
-        print(f"W1 {m}^2 adaptive: {_adaptive_line(big, t_big)}; basin fraction {big.fraction:.6f}; "
-              f"load average now {os.getloadavg()[0]:.2f}")
-        target = 20.0
-        print(f"target W1 at 4096^2 adaptive in <= {target:g} s: "
-              + (f"{'MET' if t_big <= target else 'NOT MET'} ({t_big:.1f} s)" if m == 4096
-                 else f"(grid {m}; not the target size)"))
     sys.stdout.flush()
+
+    for m in args.big:
+        cmd = [sys.executable, __file__, "--one", str(m)] + (["--workers", str(args.workers)] if args.workers else []) \
+            + (["--store", args.store] if args.store else [])
+        out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout.strip().splitlines()[-1]
+        r = json.loads(out)
+        brute = per_cell * m * m
+        print(f"W1 {m}^2 adaptive: {_adaptive_line(r['info'], r['wall'])}; {r['trajectories']} trajectories; "
+              f"basin fraction {r['fraction']:.6f}; peak RSS {r['rss'] / 1024**3:.2f} GiB "
+              f"({r['rss'] / (m * m):.1f} bytes per cell); load average at the end {r['load']:.2f}")
+        print(f"W1 {m}^2: brute force estimated from the {n}^2 rate {brute:.0f} s, ratio {brute / r['wall']:.0f}x")
+        if m in TARGETS:
+            t = TARGETS[m]
+            print(f"target W1 at {m}^2 adaptive in <= {t:g} s: {'MET' if r['wall'] <= t else 'NOT MET'} "
+                  f"({r['wall']:.1f} s)")
+        sys.stdout.flush()
 
 
 if __name__ == "__main__":

@@ -163,3 +163,60 @@ def test_cli_adaptive_grid_refused(capsys, grid, coarse):
     assert main(args) == 2
     err = capsys.readouterr().err
     assert "power-of-two multiple" in err and "Traceback" not in err
+
+
+MAP_FIELDS = ("labels", "times", "status", "n_steps", "n_rhs", "integrated", "unresolved")
+
+
+def test_tiled_w1_equals_the_whole_map_cell_for_cell():
+    # W1 at 256², coarse 16 (stride 16): the whole map against 4 tiles of 128² with the default halo (4 strides)
+    kw = dict(kappa=1.0, psi0=0.0, grid=256, coarse=16, extent=EXTENT, t_final=100.0)
+    whole = hk.adaptive_basin(SPIRAL, "follower", **kw)
+    tiled = hk.adaptive_basin(SPIRAL, "follower", tile=128, **kw)
+    assert whole.info["tile"] == 256 and tiled.info["tile"] == 128 and tiled.info["halo"] == 64
+    for name in MAP_FIELDS:
+        np.testing.assert_array_equal(getattr(tiled, name), getattr(whole, name), err_msg=name)
+    for k in ("integrated_fraction", "random_samples", "verified_samples", "unresolved"):
+        assert tiled.info[k] == whole.info[k]
+    # and both are the brute-force map (as test_follower_w1_equals_brute_force shows for the default coarse grid)
+    ref = hk.basin(SPIRAL, "follower", kappa=1.0, psi0=0.0, grid=256, extent=EXTENT, t_final=100.0)
+    np.testing.assert_array_equal(tiled.labels, ref.labels)
+
+
+def test_tiles_agree_at_the_seams_on_a_known_island():
+    # the island (label 1, inside the escaped region) lies across the seam between tiles at cell 128 of 256
+    from herdkit.roa.adaptive import _RESULT_ARRAYS, _refine_tiles
+
+    n = 256
+    x, y = cell_centres(EXTENT, n)
+    centre, radius = (0.0 + 2.0 / n, -1.70), 0.12  # across column 128 (x = 0), far from the disc r < 1.3
+    truth = _truth(x, y, centre, radius)
+    opts = dict(verify_samples=20000, seed=3, max_rounds=50, time_jump=1.0)
+    maps = {}
+    for tile, halo in ((256, 0), (128, 32), (64, 32)):
+        out = {name: np.zeros((n, n), dtype=np.float64) for name in _RESULT_ARRAYS}
+
+        def sink(key, rows, cols, arrays, counts):
+            for name in _RESULT_ARRAYS:
+                out[name][rows, cols] = arrays[name]
+
+        _refine_tiles(_disc_engine(centre, radius, []), x, y, 16, tile=tile, halo=halo, sink=sink, **opts)
+        maps[tile] = out
+    np.testing.assert_array_equal(maps[256]["labels"], truth)  # the whole map traces the island
+    for tile in (128, 64):
+        for name in MAP_FIELDS:
+            np.testing.assert_array_equal(maps[tile][name], maps[256][name], err_msg=f"{name}, tile {tile}")
+
+
+def test_tile_checks():
+    from herdkit.roa.adaptive import check_tiles
+
+    assert check_tiles(16384, 256) == (4096, 256)  # default: tiles of 4096, halo 4 strides of 64
+    assert check_tiles(1024, 64) == (1024, 64)  # up to 4096²: the whole map
+    with pytest.raises(ValueError, match="`tile` = 100 must be a multiple of the coarse stride 16"):
+        check_tiles(1024, 64, tile=100)
+    with pytest.raises(ValueError, match="`halo` = 8 must be a multiple"):
+        check_tiles(1024, 64, tile=128, halo=8)
+    with pytest.raises(ValueError, match="`grid` = 32768 would need about"):
+        check_tiles(32768, 512)
+    assert check_adaptive_grid(16384) == (16384, 256) and check_adaptive_grid(4096) == (4096, 64)

@@ -27,6 +27,7 @@ from .stability import Stability, TheoryReport, flock_jacobian, stability, theor
 from .design import Design, design_circle_rate, design_omega, omega_limit_table, simulated_pursuer_speed
 from .roa.adaptive import AdaptiveBasinResult, adaptive_basin
 from .roa.basin import BasinResult, basin
+from .roa.zarrstore import load_basin, save_basin_zarr
 from .roa.metrics import basin_metrics
 from .roa import circle_basin_boundary, kappa_sweep, leader_basin_boundary, leader_ellipse, pi_roa_radius
 from .sweep import SweepResult, parameter_sweep, run_basin
@@ -66,6 +67,7 @@ __all__ = [
     "simulated_pursuer_speed",
     "basin",
     "adaptive_basin",
+    "load_basin", "save_basin_zarr",
     "basin_metrics",
     "AdaptiveBasinResult",
     "BasinResult",

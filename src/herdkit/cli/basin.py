@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
+
+import numpy as np
 
 from .._io import check_writable, current_command
 from ..params import DEFAULT_KAPPA
@@ -42,13 +43,17 @@ def register(sub) -> None:
     p.add_argument("--collision-distance", type=positive_real, default=None,
                    help="closer than this to the pursuer counts as collided (default 1e-3 R)")
     p.add_argument("--workers", type=integer, default=None, metavar="N", help="threads (default: all cores)")
-    p.add_argument("--out", type=Path, metavar="F.npz", help="save grid coordinates, labels, times (.npz + .json)")
+    p.add_argument("--out", type=Path, metavar="F.npz|F.zarr",
+                   help="save grid coordinates, labels, times: .npz + .json sidecar, or a Zarr store by the suffix "
+                        ".zarr (chunked, checksummed; recommended from 2048 x 2048 cells on)")
     p.add_argument("--plot", type=Path, metavar="F.png", help="draw the map")
     p.add_argument("--json", action="store_true", help="print one JSON object (fraction, area, counts, seconds)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.add_argument("--adaptive", action="store_true",
                    help="boundary-adaptive refinement (herdkit.adaptive_basin): the same map, integrating mostly near "
-                        "the boundary; --grid must be a power-of-two multiple (>= 2) of --coarse")
+                        "the boundary; --grid must be a power-of-two multiple (>= 2) of --coarse. Never the default "
+                        "(brute force is the reference); a grid too large for brute force says to add it. With "
+                        "--store F.zarr the map is written tile by tile and --resume continues it")
     p.add_argument("--coarse", type=integer, default=None, metavar="N",
                    help="--adaptive: the coarse grid refinement starts from (default: --grid halved while even and "
                         ">= 128)")
@@ -76,7 +81,15 @@ def run(args: argparse.Namespace) -> int:
     kappa = (DEFAULT_KAPPA if args.kappa is None else args.kappa) if args.case == "follower" else None
     psi0 = 0.0 if args.psi0 is None else args.psi0
     # every check before any work (and before a progress bar)
-    check_basin_arguments(params, args.case, kappa=kappa, psi0=psi0, grid=args.grid, extent=args.extent,
+    from ..roa.basin import MAX_GRID_BYTES, grid_memory_bytes
+
+    if not args.adaptive and grid_memory_bytes(args.grid) > MAX_GRID_BYTES:
+        raise ValueError(f"`--grid` = {args.grid}: a brute-force map this large would need about "
+                         f"{grid_memory_bytes(args.grid) / 1024**3:.0f} GiB; add --adaptive (tiles, 16 bytes per cell) "
+                         f"or use a smaller grid.")
+    # an adaptive grid's size is checked by check_tiles below (2: a stand-in for the other checks)
+    check_basin_arguments(params, args.case, kappa=kappa, psi0=psi0, grid=2 if args.adaptive else args.grid,
+                          extent=args.extent,
                           t_final=args.t_final, rtol=args.rtol, atol=args.atol, settle_tol=args.settle_tol,
                           collision_distance=args.collision_distance, workers=args.workers)
     if args.entropy_box is not None and not args.metrics:
@@ -90,19 +103,36 @@ def run(args: argparse.Namespace) -> int:
     if args.coarse is not None and not args.adaptive:
         raise ValueError("`--coarse` only applies with --adaptive.")
     if args.adaptive:
-        if wants_scale_out(args):
-            raise ValueError("`--adaptive` runs in this process; drop --processes/--dask/--scheduler/--store/--resume.")
-        from ..roa.adaptive import check_adaptive_grid
+        from ..sweep import DEFAULT_TILE as SWEEP_TILE
 
-        check_adaptive_grid(args.grid, args.coarse)
-    if args.out is not None:
-        check_writable(args.out, argument="--out", suffixes=(".npz",))
+        if args.dask or args.scheduler or args.processes or args.tile != SWEEP_TILE:
+            raise ValueError("`--adaptive` runs in this process in its own tiles (4096 cells a side beyond 4096 x 4096); "
+                             "drop --processes/--dask/--scheduler/--tile.")
+        if args.resume and args.store is None:
+            raise ValueError("`--resume` needs `--store F.zarr` (the adaptive map's store to continue).")
+        from ..roa.adaptive import check_adaptive_grid, check_tiles
+        from ..roa.zarrstore import check_store_path
+
+        check_tiles(*check_adaptive_grid(args.grid, args.coarse))
+        if args.store is not None:
+            check_store_path(args.store, argument="--store", resume=args.resume)
+    if args.out is not None and args.out.suffix.lower() == ".zarr":
+        from ..roa.zarrstore import check_store_path
+
+        check_store_path(args.out, argument="--out", replace=True)
+    elif args.out is not None:
+        check_writable(args.out, argument="--out", suffixes=(".npz", ".zarr"))
+        from ..roa.zarrstore import ZARR_RECOMMENDED_CELLS
+
+        if args.grid * args.grid >= ZARR_RECOMMENDED_CELLS:
+            sys.stderr.write(f"herdkit basin: note: a {args.grid} x {args.grid} map is large for .npz; "
+                             f"--out {args.out.with_suffix('.zarr')} writes a chunked Zarr store\n")
     if args.plot is not None:
         check_writable(args.plot, argument="--plot", suffixes=PLOT_SUFFIXES)
     n = args.grid
     args.kappa, args.psi0 = kappa, psi0
 
-    if wants_scale_out(args):  # tiles on an executor and/or a resumable store (herdkit.sweep)
+    if wants_scale_out(args) and not args.adaptive:  # tiles on an executor and/or a resumable store (herdkit.sweep)
         res = run_basin_from_args(args, params, grid=n, extent=args.extent)
         return _finish(res, args, n)
     if args.adaptive:
@@ -111,7 +141,8 @@ def run(args: argparse.Namespace) -> int:
         res = adaptive_basin(params, args.case, kappa=kappa, psi0=psi0, grid=n, coarse=args.coarse,
                              extent=args.extent, t_final=args.t_final, rtol=args.rtol, atol=args.atol,
                              settle_tol=args.settle_tol, collision_distance=args.collision_distance,
-                             workers=args.workers, progress=not args.no_progress)
+                             workers=args.workers, store=args.store, resume=args.resume,
+                             progress=not args.no_progress)
         return _finish(res, args, n)
     res = basin(
         params,
@@ -133,7 +164,9 @@ def run(args: argparse.Namespace) -> int:
 
 def _finish(res, args: argparse.Namespace, n: int) -> int:
     if args.out is not None:
-        res.save(args.out, command=current_command())
+        from ..roa.zarrstore import save_basin
+
+        save_basin(res, args.out, command=current_command())
     if args.plot is not None:
         from ..plotting import save_figure
 
@@ -172,9 +205,12 @@ def _finish(res, args: argparse.Namespace, n: int) -> int:
             if res.basin_note:
                 w(f"  note: {res.basin_note}\n")
         done = int(res.integrated.sum()) if args.adaptive else res.n_rhs.size  # inferred cells ran no trajectory
-        w(f"  {res.seconds:.3g} s, {math.fsum(res.n_rhs.ravel().tolist()) / max(done, 1):.1f} RHS evaluations per "
+        rhs = int(res.n_rhs.sum(dtype=np.int64))  # exact (integers), without a Python list of N² numbers
+        w(f"  {res.seconds:.3g} s, {rhs / max(done, 1):.1f} RHS evaluations per "
           f"{'integrated ' if args.adaptive else ''}trajectory\n")
-        if args.out is not None:
+        if args.out is not None and args.out.suffix.lower() == ".zarr":
+            w(f"  saved {args.out} (Zarr store)\n")
+        elif args.out is not None:
             w(f"  saved {args.out} (+ {args.out.with_suffix('.json').name})\n")
         if args.plot is not None:
             w(f"  plotted {args.plot}\n")

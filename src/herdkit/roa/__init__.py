@@ -2,6 +2,7 @@
 
 * :mod:`.basin` — brute-force basin maps on the compiled engine (paper Figs 2–3);
 * :mod:`.adaptive` — the same maps, integrating mostly near the basin boundary;
+* :mod:`.zarrstore` — large maps as chunked, checksummed, resumable Zarr stores;
 * :mod:`.metrics` — a map's fractions, basin entropy, uncertainty exponent and boundary dimension;
 * :mod:`.lyapunov` — the paper's optimised quadratic Lyapunov ellipses (Problem 10),
   verified; the κ-sweep (Fig 2), rotations and the PI-ROA radius (Fig 7);
@@ -22,6 +23,7 @@ from .lyapunov import (
     pi_roa_radius,
     rotated,
 )
+from .zarrstore import load_basin, save_basin_zarr
 from .manifold import ExactBasin, circle_basin_boundary, leader_basin_boundary, stable_manifold
 from .metrics import basin_metrics
 
@@ -30,6 +32,7 @@ __all__ = [
     "BasinResult",
     "adaptive_basin",
     "AdaptiveBasinResult",
+    "load_basin", "save_basin_zarr",
     "plot_basin",
     "basin_metrics",
     "LyapunovEllipse",

@@ -48,7 +48,7 @@ import numpy as np
 from .._io import check_path_name, current_command
 from .._version import __version__
 
-__all__ = ["save_basin_zarr", "load_basin", "save_basin", "ZarrMapWriter", "ZARR_RECOMMENDED_CELLS",
+__all__ = ["save_basin_zarr", "load_basin", "save_basin", "ZarrMapWriter", "check_store_path", "ZARR_RECOMMENDED_CELLS",
            "DEFAULT_CHUNK", "STORE_KIND"]
 
 STORE_KIND = "herdkit-basin-map"
@@ -113,6 +113,28 @@ def _check_store_path(path: str | os.PathLike, argument: str) -> Path:
         raise ValueError(f"`{argument}`: folder {str(parent)!r} does not exist; create it or choose another path.")
     if p.exists() and not p.is_dir():
         raise ValueError(f"`{argument}` {str(p)!r} is a file, not a Zarr store folder; choose another path.")
+    return p
+
+
+def check_store_path(path: str | os.PathLike, *, argument: str, resume: bool = False, replace: bool = False) -> Path:
+    """Check before any work that ``path`` can become a map store (suffix, folder, writable; an existing
+    folder must be a herdkit map: replaced with ``replace``, continued with ``resume``)."""
+    p = _check_store_path(path, argument)
+    parent = p.parent if str(p.parent) else Path(".")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=parent, prefix=".herdkit-check-")
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as exc:
+        raise ValueError(f"`{argument}`: cannot write in folder {str(parent)!r} ({exc.strerror}); choose a writable "
+                         f"path.") from None
+    if p.exists() and any(p.iterdir()):
+        if not _is_herdkit_store(p):
+            raise ValueError(f"`{argument}` {str(p)!r} is a folder that holds no herdkit basin map; choose a new "
+                             f"path ending in .zarr.")
+        if not (replace or resume):
+            raise ValueError(f"`{argument}` {str(p)!r} already holds a herdkit basin map; pass --resume to continue "
+                             f"or check it, or choose another path.")
     return p
 
 
