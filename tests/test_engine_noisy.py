@@ -1,10 +1,11 @@
 """Many noisy flocks (herdkit.engine.simulate_noisy_flocks) against independent numerics.
 
 * σ = τ = 0: the fixed-step result converges to the adaptive engine's (simulate_flock, tight tolerances) with
-  the scheme's order on the drift (Euler–Maruyama 1, SRA1's drift part 2), observed from three step sizes.
+  the scheme's order on the drift (Euler–Maruyama 1, SRA1's and weak2's drift parts 2), observed from three
+  step sizes.
 * The same stream: flock i of a seed and herdkit.stochastic.simulate_sde with that seed and index i (both
   numpy.random.default_rng(SeedSequence([seed, i])), drawn in the same order) give the same states to rounding,
-  under sensor noise, delay, a sensor period, a speed limit and either feedback, for both schemes.
+  under sensor noise, delay, a sensor period, a speed limit and either feedback, for every scheme.
 * Statistics: the mean and variance of an evader's position under the circle law over 2000 flocks agree with
   400 independent runs of simulate_sde within 4 standard errors.
 * Reproducibility: 1 and 2 workers, and flocks computed in chunks, give identical bits.
@@ -36,7 +37,7 @@ def random_flocks(m: int, n: int, seed: int = 0) -> np.ndarray:
 # --------------------------------------------------------------------------- deterministic limit
 
 
-@pytest.mark.parametrize("scheme, order", [("euler-maruyama", 1.0), ("sra1", 2.0)])
+@pytest.mark.parametrize("scheme, order", [("euler-maruyama", 1.0), ("sra1", 2.0), ("weak2", 2.0)])
 @pytest.mark.parametrize("model", [Model.from_params(PAPER), Model().with_(speed_limit=3.0),
                                    Model().with_(feedback="farthest")], ids=["paper", "limited", "farthest"])
 def test_deterministic_limit_converges_with_the_schemes_order(scheme, order, model):
@@ -63,6 +64,12 @@ CASES = [
     (Model.from_params(PAPER), Disturbance(sensor_noise=0.05), "euler-maruyama"),
     (Model.from_params(PAPER), Disturbance(noise=0.03, sensor_noise=0.05, sensor_period=0.05, delay=0.13), "sra1"),
     (Model.from_params(CIRCLE), Disturbance(noise=0.03, sensor_noise=0.05), "euler-maruyama"),
+    # weak2: its stage at t + h, with a delay of exactly one step (the stage reads the ring's newest entry), a
+    # delay between steps, sensor samples held over a period, a speed limit and the farthest feedback
+    (Model.from_params(PAPER), Disturbance(noise=0.05, sensor_noise=0.02, sensor_period=0.05), "weak2"),
+    (Model.from_params(PAPER), Disturbance(noise=0.05, sensor_noise=0.02, delay=0.01), "weak2"),
+    (Model().with_(speed_limit=3.0), Disturbance(noise=0.05, sensor_noise=0.02, delay=0.234), "weak2"),
+    (Model().with_(feedback="farthest"), Disturbance(noise=0.04, delay=0.5), "weak2"),
 ]
 
 

@@ -155,6 +155,66 @@ def test_weak_order_on_ou_mean_and_variance(scheme, order):
     assert abs(slope(hs, e_var) - order) < 0.3, (hs, e_var)
 
 
+def test_three_point_increments_have_the_moments_and_probabilities_stated():
+    # Kloeden & Platen (1992) §14.2: P(ΔŴ = ±√(3h)) = 1/6, P(0) = 2/3; E ΔŴ² = h, E ΔŴ⁴ = 3h²; the four from one
+    # uniform independent (each pair's 9 joint outcomes with the product probability).
+    from herdkit.stochastic import three_point_increments
+
+    h = 0.04
+    u = np.random.default_rng(8).random(1_200_000)
+    four = three_point_increments(u, h)
+    s3 = math.sqrt(3 * h)
+    for x in four:
+        assert set(np.unique(np.round(x / s3, 12))) == {-1.0, 0.0, 1.0}
+        for value, p in ((-s3, 1 / 6), (0.0, 2 / 3), (s3, 1 / 6)):
+            share = float(np.mean(x == value))
+            assert abs(share - p) < 4 * math.sqrt(p * (1 - p) / u.size), (value, share)
+        assert abs(float(np.mean(x * x)) / h - 1) < 0.005
+        assert abs(float(np.mean(x**4)) / (3 * h * h) - 1) < 0.01
+    for i, j in ((0, 1), (0, 3), (1, 2), (2, 3)):
+        a, b = four[i], four[j]
+        for va in (-s3, 0.0, s3):
+            for vb in (-s3, 0.0, s3):
+                p = (2 / 3 if va == 0 else 1 / 6) * (2 / 3 if vb == 0 else 1 / 6)
+                share = float(np.mean((a == va) & (b == vb)))
+                assert abs(share - p) < 4 * math.sqrt(p * (1 - p) / u.size), (i, j, va, vb, share)
+
+
+def _weak2_ou_cos_mean(h: float) -> float:
+    """E cos X_N of weak2 on dX = −θX dt + σ dW with three-point increments, in closed form (typed out here).
+
+    The scheme is linear on OU: X' = A X + B ΔŴ with A = 1 − θh + θ²h²/2, B = σ(1 − θh/2), so
+    X_N = A^N x0 + Σ_j B A^{N−1−j} ΔŴ_j and E e^{iX_N} = e^{iA^N x0} Π_j (2/3 + cos(B A^{N−1−j} √(3h))/3)."""
+    N = int(round(T / h))
+    A = 1 - THETA * h + (THETA * h) ** 2 / 2
+    B = SIGMA * (1 - THETA * h / 2)
+    powers = A ** np.arange(N)
+    return math.cos(A**N * X0) * float(np.prod(2 / 3 + np.cos(B * powers * math.sqrt(3 * h)) / 3))
+
+
+def test_weak2_is_weak_order_two_on_ou():
+    # Exact: X(T) ~ N(μ, v), μ = e^{−θT} x0, v = σ²(1 − e^{−2θT})/(2θ), so E cos X(T) = cos(μ) e^{−v/2}.
+    mu = math.exp(-THETA * T) * X0
+    v = SIGMA**2 * (1 - math.exp(-2 * THETA * T)) / (2 * THETA)
+    exact = math.cos(mu) * math.exp(-v / 2)
+    hs = [T / 2**j for j in range(2, 7)]
+    errs = [abs(_weak2_ou_cos_mean(h) - exact) for h in hs]
+    assert abs(slope(hs, errs) - 2.0) < 0.15, errs
+    # herdkit's stepper with herdkit's increments gives that law: E cos X_N by Monte Carlo at h = 1/2
+    from herdkit.stochastic import three_point_increments
+
+    h, paths = 0.5, 1_000_000
+    rng = np.random.default_rng(17)
+    x = np.full(paths, X0)
+    for j in range(2):
+        dW = three_point_increments(rng.random(paths), h)[j]
+        x = _STEPPERS["weak2"](lambda t, y: -THETA * y, j * h, x, h, SIGMA, dW)
+    c = np.cos(x)
+    assert abs(float(c.mean()) - _weak2_ou_cos_mean(h)) < 4 * float(c.std()) / math.sqrt(paths)
+    # and that law is off the exact value by much more than that Monte Carlo error (the check can fail)
+    assert abs(_weak2_ou_cos_mean(h) - exact) > 8 * float(c.std()) / math.sqrt(paths)
+
+
 # ------------------------------------------------------------------ simulate_sde
 
 def test_deterministic_disturbance_dispatches_to_simulate():

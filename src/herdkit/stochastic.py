@@ -50,11 +50,12 @@ __all__ = [
     "critical_delay",
     "stationary_covariance",
     "brownian_increments",
+    "three_point_increments",
 ]
 
 Params = HerdingParams | Model
 
-SCHEMES = ("euler-maruyama", "sra1")
+SCHEMES = ("euler-maruyama", "sra1", "weak2")
 """Fixed-step schemes of :func:`simulate_sde`."""
 
 DEFAULT_SCHEME = "sra1"
@@ -114,8 +115,50 @@ def _sra1_step(drift: Callable[[float, np.ndarray], np.ndarray], t: float, x: np
     return x + h * (f0 / 3.0 + 2.0 * f1 / 3.0) + sigma * dW
 
 
-_STEPPERS = {"euler-maruyama": _em_step, "sra1": _sra1_step}
-_STAGE_TIMES = {"euler-maruyama": (0.0,), "sra1": (0.0, 0.75)}
+def three_point_increments(u: Any, h: float) -> tuple[Any, Any, Any, Any]:
+    """Four independent three-point increments ΔŴ from one uniform u ∈ [0, 1) (a NumPy array or a float).
+
+    ΔŴ = ±√(3h) with probability 1/6 each and 0 with probability 2/3: mean 0, E ΔŴ² = h,
+    E ΔŴ³ = 0, E ΔŴ⁴ = 3h², E ΔŴ⁵ = 0, the moments of a Gaussian ΔW that a weak order-2
+    scheme needs (Kloeden & Platen, 1992, §14.2). The 6⁴ = 1296 outcomes of the four are the
+    cells q = ⌊1296 u⌋ = 216 d₁ + 36 d₂ + 6 d₃ + d₄ (u on NumPy's grid of 2⁻⁵³, so each outcome's
+    probability is exact to about 2⁻⁴²); digit 0 is −√(3h), digit 1 is +√(3h), the four others
+    0. Written in arithmetic only, so that the engine compiles this very function for its
+    scalars. A flock's evaders 2i and 2i + 1 take (d₁, d₂) and (d₃, d₄) of uniform i.
+    """
+    q = np.floor(1296.0 * u)
+    d1 = np.floor(q / 216.0)
+    q = q - 216.0 * d1
+    d2 = np.floor(q / 36.0)
+    q = q - 36.0 * d2
+    d3 = np.floor(q / 6.0)
+    d4 = q - 6.0 * d3
+    a = math.sqrt(3.0 * h)
+    return (a * ((d1 == 1.0) * 1.0 - (d1 == 0.0) * 1.0), a * ((d2 == 1.0) * 1.0 - (d2 == 0.0) * 1.0),
+            a * ((d3 == 1.0) * 1.0 - (d3 == 0.0) * 1.0), a * ((d4 == 1.0) * 1.0 - (d4 == 0.0) * 1.0))
+
+
+def _weak2_step(drift: Callable[[float, np.ndarray], np.ndarray], t: float, x: np.ndarray, h: float, sigma: Any,
+                dW: np.ndarray, I10: np.ndarray | None = None, f0: np.ndarray | None = None) -> np.ndarray:
+    """The explicit weak order-2.0 scheme for additive noise (Kloeden & Platen, 1992, eq. (15.1.1)).
+
+    With σ constant its noise terms reduce to σ ΔŴ, and it is the stochastic Heun method:
+
+        Ῡ = X + h f(t, X) + σ ΔŴ,
+        X' = X + ½ h (f(t, X) + f(t + h, Ῡ)) + σ ΔŴ,
+
+    weak order 2 for a smooth drift with ΔŴ Gaussian or the three-point variable of
+    :func:`three_point_increments` (which :func:`simulate_sde` draws). Its paths are no
+    Brownian paths: the scheme is for expectations and probabilities (weak quantities),
+    not for pathwise (strong) accuracy.
+    """
+    f0 = drift(t, x) if f0 is None else f0
+    stage = x + h * f0 + sigma * dW
+    return x + 0.5 * h * (f0 + drift(t + h, stage)) + sigma * dW
+
+
+_STEPPERS = {"euler-maruyama": _em_step, "sra1": _sra1_step, "weak2": _weak2_step}
+_STAGE_TIMES = {"euler-maruyama": (0.0,), "sra1": (0.0, 0.75), "weak2": (0.0, 1.0)}
 
 
 def _check_scheme(scheme: Any) -> str:
@@ -242,7 +285,7 @@ def simulate_sde(
     dt : float
         The step (> 0). The sensor period must be a multiple of it; a delay must be 0
         or at least ``dt``.
-    scheme : {"euler-maruyama", "sra1"}
+    scheme : {"euler-maruyama", "sra1", "weak2"}
         Euler–Maruyama, X' = X + f h + σ ΔW: strong order 1 for additive noise (order ½
         in general; here the noise is additive), weak order 1. ``"sra1"``: Rößler's
         SRA1 (SIAM J. Numer. Anal. 48 (2010) 922–952; see :func:`_sra1_step`), two drift
@@ -252,6 +295,12 @@ def simulate_sde(
         (:data:`DEFAULT_SCHEME`): in the turning frame an Euler–Maruyama step of an
         evader that merely turns with the frame (far from the pursuer) multiplies its
         radius by √(1 + θ̇²dt²), e^{θ̇² dt t / 2} over a run; SRA1 keeps it.
+        ``"weak2"``: the explicit weak order-2 scheme for additive noise (stochastic
+        Heun, :func:`_weak2_step`) with three-point increments: two drift evaluations
+        a step like SRA1, and the same e^{θ̇⁴ dt³ t / 8} in the turning frame, but one
+        uniform number per evader and step instead of four normals; weak order 2
+        (means, probabilities, distributions), no pathwise accuracy. The Monte Carlo
+        scheme: about twice as fast as SRA1 in the engine.
     seed, index : int
         The random stream is ``numpy.random.default_rng(numpy.random.SeedSequence([seed,
         index]))``; ``index`` (default 0) is the trajectory's number in a Monte Carlo
@@ -259,8 +308,10 @@ def simulate_sde(
         stream is consumed in this order: first the sensor noise ν of every sensor
         period (``standard_normal(n_periods)``, only when σ_r > 0), then per step the
         evaders' normals, shape (n, 2) for Euler–Maruyama and (2, n, 2) for SRA1
-        (ξ1, ξ2: ΔW = √h ξ1, I_(1,0) = ½ h^{3/2} (ξ1 + ξ2/√3)), drawn in blocks of steps
-        (the same numbers for any block size).
+        (ξ1, ξ2: ΔW = √h ξ1, I_(1,0) = ½ h^{3/2} (ξ1 + ξ2/√3)), or for ``"weak2"`` one
+        uniform per two evaders (``random((n + 1) // 2)``, the four increments of
+        evaders 2i and 2i + 1 from uniform i, :func:`three_point_increments`), drawn in
+        blocks of steps (the same numbers for any block size).
     t_eval : array_like, optional
         Output times, multiples of ``dt`` in [0, t_final]; default up to 1001 of the steps,
         evenly spread, including 0 and t_final.
@@ -380,29 +431,31 @@ def simulate_sde(
         w = q - k
         return float(buf[k]) if w < 1e-9 else float((1.0 - w) * buf[k] + w * buf[k + 1])
 
-    def law_inputs(q: float, pos: np.ndarray) -> tuple[Any, Any]:
-        """(r0, r0_dot) the pursuer's law uses at step time q for the flock at ``pos`` (None: the flock's own)."""
+    def law_inputs(q: float, pos: np.ndarray, step: int) -> tuple[Any, Any]:
+        """(r0, r0_dot) the pursuer's law uses at step time q, in the step from ``step``, for the flock at ``pos``
+        (None: the flock's own). Undelayed, the sensor sample is the one held over the step (a stage at its end,
+        as weak2's, still uses it)."""
         if not measure:
             return None, None
         if not delayed:
             radii = np.hypot(pos[:, 0], pos[:, 1])
-            return float(model.feedback_radius(radii, leader)) + noise_at(q), None
+            return float(model.feedback_radius(radii, leader)) + noise_at(step), None
         qd = q - tau_steps
         r0 = buffered(r0_buf, qd, r0_buf[0]) + noise_at(qd)
         return r0, (buffered(rate_buf, qd, 0.0) if limited else None)
 
-    def evaluate(q: float, X: np.ndarray):
+    def evaluate(q: float, X: np.ndarray, step: int):
         nonlocal nfev
         nfev += 1
         pos = X[: 2 * n].reshape(n, 2)
-        r0, r0_dot = law_inputs(q, pos)
+        r0, r0_dot = law_inputs(q, pos, step)
         return pos, model.field(pos, kappa, leader, r0=r0, r0_dot=r0_dot)
 
     step_index = [0]
 
     def drift(t: float, X: np.ndarray) -> np.ndarray:  # stage evaluations (t in time units)
         q = step_index[0] + (t - step_index[0] * dt) / dt
-        _, (vel, _, _, rate) = evaluate(q, X)
+        _, (vel, _, _, rate) = evaluate(q, X, step_index[0])
         return np.concatenate([vel.ravel(), [float(rate)]])
 
     stepper = _STEPPERS[scheme]
@@ -435,7 +488,7 @@ def simulate_sde(
         k = 0
         reported = 0.0
         while True:
-            pos, (vel, rp, _, rate) = evaluate(float(k), X)
+            pos, (vel, rp, _, rate) = evaluate(float(k), X, k)
             rp = float(rp)
             theta = float(X[-1])
             xp = np.array([rp * math.cos(theta), rp * math.sin(theta)])
@@ -496,14 +549,21 @@ def simulate_sde(
             prev_rel = rel
             if stop or k == n_steps:
                 break
-            if normals is None or (k % block) == 0:
-                normals = rng.standard_normal((min(block, n_steps - k), k_normals, n, 2))
-            xi = normals[k % block]
-            xi2 = np.zeros((2, 2 * n + 1))
-            xi2[0, : 2 * n] = xi[0].ravel()
-            if k_normals == 2:
-                xi2[1, : 2 * n] = xi[1].ravel()
-            dW, I10 = brownian_increments(xi2, dt)
+            if scheme == "weak2":
+                if normals is None or (k % block) == 0:
+                    normals = rng.random((min(block, n_steps - k), (n + 1) // 2))
+                dW = np.zeros(2 * n + 1)
+                dW[: 2 * n] = np.stack(three_point_increments(normals[k % block], dt), axis=-1).ravel()[: 2 * n]
+                I10 = None
+            else:
+                if normals is None or (k % block) == 0:
+                    normals = rng.standard_normal((min(block, n_steps - k), k_normals, n, 2))
+                xi = normals[k % block]
+                xi2 = np.zeros((2, 2 * n + 1))
+                xi2[0, : 2 * n] = xi[0].ravel()
+                if k_normals == 2:
+                    xi2[1, : 2 * n] = xi[1].ravel()
+                dW, I10 = brownian_increments(xi2, dt)
             step_index[0] = k
             f0 = np.concatenate([vel.ravel(), [float(rate)]])
             X = stepper(drift, k * dt, X, dt, sigma, dW, I10, f0=f0)

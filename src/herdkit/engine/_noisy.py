@@ -27,6 +27,11 @@ Schemes (``SCHEME_*``):
   X_{k+1} = X_k + h (f(t_k, X_k)/3 + 2 f(t_k + 3h/4, H)/3) + σ_e ΔW.
   The angle θ (an ODE component) uses the same weights. The same scheme as
   :func:`herdkit.stochastic.simulate_sde`'s (the same result for the same ξ1, ξ2).
+* weak2 (Kloeden & Platen 1992, eq. (15.1.1) for additive noise: the stochastic Heun
+  method, weak order 2): with three-point increments ΔŴ, four from one uniform (two evaders)
+  (:func:`herdkit.stochastic.three_point_increments`, compiled here),
+  Ῡ = X_k + h f(t_k, X_k) + σ_e ΔŴ, X_{k+1} = X_k + (h/2)(f(t_k, X_k) + f(t_k + h, Ῡ)) + σ_e ΔŴ.
+  The stage at t_k + h holds the sensor sample of step k, as the reference path does.
 
 Random numbers: flock i draws from its own NumPy ``Generator`` (PCG64), passed in by
 :func:`herdkit.engine.noisy.simulate_noisy_flocks` as ``default_rng(SeedSequence([seed,
@@ -36,8 +41,9 @@ those NumPy gives, whatever the threads and the chunking. The draws are in
 the same states on both paths: first, when σ_r > 0, the sensor samples of the whole run
 (``standard_normal(n_periods)``, n_periods = n_steps // period steps + 2; the k-th
 sample due is the k-th of them), then per step k < n_steps the evaders' normals of
-shape (n, 2) for Euler–Maruyama and (2, n, 2) for SRA1 (all the ξ1, then all the ξ2),
-frozen evaders included, drawn into a per-flock buffer in one loop. No evader draws
+shape (n, 2) for Euler–Maruyama and (2, n, 2) for SRA1 (all the ξ1, then all the ξ2), or
+one uniform per two evaders for weak2, frozen evaders included, drawn into a per-flock buffer
+in one loop. No evader draws
 when σ_e = 0 (nothing is drawn after them).
 
 Events at every step time, before the step: an active evader closer than the
@@ -68,6 +74,7 @@ import numba
 import numpy as np
 
 from ..model import _formulas as F
+from ..stochastic import three_point_increments as _three_point_py
 
 # Set before this source is executed again for a custom law's instance.
 _KERNELS = globals().get("_KERNELS")
@@ -89,10 +96,15 @@ _pursuer_radius = _formula(F.pursuer_radius)
 _circling_rate = _formula(F.circling_rate)
 _radial_rate = _formula(F.radial_rate)
 _uv_velocity = _formula(F.uv_velocity)
+_three_point = _formula(_three_point_py)
+_speed_over_distance = _formula(F.speed_over_distance)
+_BUILTIN_LAW = getattr(_KERNELS, "_CUSTOM_SPEED", None) is None
+"""This instance runs a built-in law (the record's), not a user's: the drift may fold the law's dispatch."""
 
 SCHEME_EM = 0
 SCHEME_SRA1 = 1
-SCHEMES = {"euler-maruyama": SCHEME_EM, "sra1": SCHEME_SRA1}
+SCHEME_WEAK2 = 2
+SCHEMES = {"euler-maruyama": SCHEME_EM, "sra1": SCHEME_SRA1, "weak2": SCHEME_WEAK2}
 
 # float parameters (fpar)
 FP_H, FP_SIGMA_E, FP_SIGMA_R, FP_QF, FP_COLLIDE, FP_EPS2 = 0, 1, 2, 3, 4, 5
@@ -142,9 +154,10 @@ def _feedback_rate(u, v, idx, r0, rp, m):
 @_ijit
 def _pursuer(u, v, n, active, leader, kappa, m, fpar, ipar, s, c, nu, r0b, rdb, nub, r0_first, nu_first, r0_step,
              rd_last):
-    """(r_p, θ̇, feedback index, r0 now, ṙ0 now) at step s + c (c = 0: a step time; c = 3/4: SRA1's stage).
+    """(r_p, θ̇, feedback index, r0 now, ṙ0 now) at step s + c (c = 0: a step time; c = 3/4: SRA1's stage;
+    c = 1: weak2's).
 
-    The delay is at least one step, so the delayed time s + c − τ/h is at most s − 1/4: ``r0_step`` (r0 at
+    The delay is at least one step, so the delayed time s + c − τ/h is at most s (at most s − 1/4 for SRA1): ``r0_step`` (r0 at
     step s) and ``rd_last`` (ṙ0 at step s for a stage, at step s − 1 for a step time, whose own ṙ0 is not
     known before its r_p) stand in for the ring's entry s."""
     limited = m.limit < math.inf
@@ -195,8 +208,31 @@ def _pursuer(u, v, n, active, leader, kappa, m, fpar, ipar, s, c, nu, r0b, rdb, 
 
 
 @_ijit
+def _drift_law(u, v, n, active, rp, rate, law, a, b, c, fu, fv):
+    """The drift of every evader (0 for a frozen one) under the built-in law (law, a, b, c), branch-free.
+
+    Called with the law and exponent as constants (see :func:`_drift`), the law's dispatch in
+    ``speed_over_distance`` folds away once inlined, and the loop vectorises."""
+    for j in range(n):
+        x0 = u[j]
+        y0 = v[j]
+        du = x0 - rp
+        f = _speed_over_distance(law, a, b, c, du * du + y0 * y0)
+        x, y = _uv_velocity(x0, y0, rp, f, rate)
+        on = active[j] != 0
+        fu[j] = x if on else 0.0
+        fv[j] = y if on else 0.0
+
+
+@_ijit
 def _drift(u, v, n, active, rp, rate, m, fu, fv):
-    """The drift of every evader (0 for a frozen one), branch-free so that the loop vectorises."""
+    """The drift of every evader (0 for a frozen one): the same formula, with the paper's k/d² law's dispatch
+    done once a call instead of once an evader (a vectorised loop), and the law's own ``speed_factor`` else."""
+    if _BUILTIN_LAW and m.law == F.LAW_INVERSE_POWER and m.b == 2.0:
+        k = m.a  # (locals, not the record's fields, in the loop: a store may not alias them)
+        c = m.c
+        _drift_law(u, v, n, active, rp, rate, F.LAW_INVERSE_POWER, k, 2.0, c, fu, fv)
+        return
     for j in range(n):
         a = u[j]
         b = v[j]
@@ -234,8 +270,9 @@ def one_flock(i, X0, kappa, leader, esc, rng, n_periods, target, m, fpar, ipar, 
         nu_all = rng.standard_normal(n_periods)
     else:
         nu_all = np.zeros(1)
-    kn = 2 if scheme == SCHEME_EM else 4
-    xi = np.zeros(kn * n)
+    kn = 4 if scheme == SCHEME_SRA1 else 2
+    xi = np.zeros(kn * n + 2)  # (+2: weak2's last uniform serves a pair, of which an odd flock uses one)
+    n_pairs = (n + 1) // 2
     u = np.empty(n)
     v = np.empty(n)
     for j in range(n):
@@ -287,8 +324,15 @@ def one_flock(i, X0, kappa, leader, esc, rng, n_periods, target, m, fpar, ipar, 
                                          r0_first, nu_first, r0_step, rd_last)
         if delayed:
             rdb[s % L] = rd
-        # events at the step time
+        # events at the step time: a branch-free scan first (it vectorises), the event loop only when some
+        # evader is inside the collision distance or outside the escape radius
+        near = 0
         for j in range(n):
+            a = u[j]
+            b = v[j]
+            du = a - rp
+            near += (du * du + b * b < dc2) | (a * a + b * b >= e2)
+        for j in range(n if near > 0 else 0):
             if active[j] == 0:
                 continue
             a = u[j]
@@ -326,8 +370,12 @@ def one_flock(i, X0, kappa, leader, esc, rng, n_periods, target, m, fpar, ipar, 
             break
         # one step: this step's normals first (ξ1 of every evader, then ξ2 for SRA1), as the reference draws them
         if sig_e > 0.0:
-            for q in range(kn * n):
-                xi[q] = rng.standard_normal()
+            if scheme == SCHEME_WEAK2:  # the increments ΔŴ themselves (not normals): four from one uniform
+                for j in range(n_pairs):
+                    xi[4 * j], xi[4 * j + 1], xi[4 * j + 2], xi[4 * j + 3] = _three_point(rng.random(), h)
+            else:
+                for q in range(kn * n):
+                    xi[q] = rng.standard_normal()
         _drift(u, v, n, active, rp, rate, m, fu, fv)
         if scheme == SCHEME_EM:
             se = sig_e * sq
@@ -338,6 +386,25 @@ def one_flock(i, X0, kappa, leader, esc, rng, n_periods, target, m, fpar, ipar, 
                 hu[j] = a if on else u[j]
                 hv[j] = b if on else v[j]
             theta_new = theta + h * rate
+        elif scheme == SCHEME_WEAK2:
+            # Ῡ = X + h f + σ ΔŴ; X' = X + h/2 (f + f(t + h, Ῡ)) + σ ΔŴ  (xi holds ΔŴ)
+            for j in range(n):
+                on = active[j] != 0
+                a = u[j] + h * fu[j] + sig_e * xi[2 * j]
+                b = v[j] + h * fv[j] + sig_e * xi[2 * j + 1]
+                hu[j] = a if on else u[j]
+                hv[j] = b if on else v[j]
+            rp2, rate2, idx2, r02, rd2 = _pursuer(hu, hv, n, active, ld, kap, m, fpar, ipar, s, 1.0, nu, r0b, rdb,
+                                                  nub, r0_first, nu_first, r0_step, rd)
+            _drift(hu, hv, n, active, rp2, rate2, m, gu, gv)
+            hh = 0.5 * h
+            for j in range(n):
+                on = active[j] != 0
+                a = u[j] + hh * (fu[j] + gu[j]) + sig_e * xi[2 * j]
+                b = v[j] + hh * (fv[j] + gv[j]) + sig_e * xi[2 * j + 1]
+                hu[j] = a if on else u[j]
+                hv[j] = b if on else v[j]
+            theta_new = theta + hh * (rate + rate2)
         else:
             # H = X + 3/4 h f + 3/2 σ I10/h, I10/h = √h/2 (ξ1 + ξ2/√3)
             hs = 0.75 * h
@@ -363,11 +430,11 @@ def one_flock(i, X0, kappa, leader, esc, rng, n_periods, target, m, fpar, ipar, 
                 hv[j] = b if on else v[j]
             theta_new = theta + w0 * rate + w1 * rate2
         # a state that is no longer finite (e.g. a pursuer radius overflowing under huge sensor noise) ends the
-        # flock at the last finite state, STEP_FAILED
-        ok = math.isfinite(theta_new)
+        # flock at the last finite state, STEP_FAILED (0·x is NaN for x = ±inf or NaN: a branch-free sum)
+        acc = theta_new * 0.0
         for j in range(n):
-            ok = ok and math.isfinite(hu[j]) and math.isfinite(hv[j])
-        if not ok:
+            acc += hu[j] * 0.0 + hv[j] * 0.0
+        if not (acc == 0.0):
             failed = True
             break
         u, hu = hu, u
@@ -424,7 +491,9 @@ def run_flocks(X0, kappa, leader, esc, rngs, n_periods, target, model, fpar, ipa
 
 from . import _kernels as _builtin_kernels  # noqa: E402
 
-INLINED_SOURCES = (__file__, *_builtin_kernels.INLINED_SOURCES)
+from .. import stochastic as _stochastic  # noqa: E402
+
+INLINED_SOURCES = (__file__, _stochastic.__file__, *_builtin_kernels.INLINED_SOURCES)
 """The sources compiled into this module's cached kernels (see :mod:`herdkit.engine._cache`)."""
 
 if _CACHE:
