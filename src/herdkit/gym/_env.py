@@ -44,8 +44,8 @@ DEFAULT_N_EVADERS = 10
 DEFAULT_DT = 0.05
 """Time between two actions (the paper's example circles once in π time units: about 63 actions a turn)."""
 DEFAULT_MAX_STEPS = 1000
-"""Actions per episode before it is truncated (t = 50 at the default dt; the baseline herds the default flock by
-t ≈ 12)."""
+"""Actions per episode before it is truncated (t = 50 at the default dt; the spiral baseline herds each of the
+default environment's flocks of seeds 0-99 by t = 11.1)."""
 DEFAULT_SUBSTEPS = 4
 """RK4 substeps per action."""
 SPEED_FACTOR = 2.0
