@@ -118,6 +118,8 @@ BASES: dict[str, list[list[str]]] = {
     "study": [["robustness", "--noise", "0,0.05", "--runs", "2", "--t-final", "5", "--dt", "0.05", "--no-shock",
                "--no-progress"]],
     "certify": [["--k1", "0", "--omega", "1"]],
+    # --check builds the page once (every view computed) and serves nothing, so the fuzz never blocks on a server
+    "explore": [["--check", "--grid", "8", "--t-final", "5", "--evaders", "2"]],
 }
 
 INTERNAL = [

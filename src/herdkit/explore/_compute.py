@@ -31,8 +31,9 @@ LAW_NAMES = ("inverse-power", "exponential", "saturated")
 _LAW_CLASSES = {"inverse-power": InversePower, "exponential": Exponential, "saturated": Saturated}
 _LAW_TAKES = {"inverse-power": ("p",), "exponential": ("length",), "saturated": ("p", "v_max")}
 
-LIMITS = {"evaders": 50, "grid": 128, "t_final": 200.0, "noise": 10.0}
-"""Upper bounds that keep one recomputation to seconds: flock size, basin grid N (N×N cells), t_final, σ_e."""
+LIMITS = {"evaders": 50, "grid": 128, "t_final": 200.0, "noise": 10.0, "phase": 2000.0}
+"""Upper bounds that keep one recomputation to seconds: flock size, basin grid N (N×N cells), t_final, σ_e, and the
+pursuer's angle ω·t_final in radians (the integrations resolve every turn, so their work grows with it)."""
 MIN_GRID = 8
 DT = 0.01
 """Step of the noisy runs (herdkit.stochastic.simulate_sde's fixed step)."""
@@ -82,6 +83,10 @@ class Settings:
         if self.t_final > LIMITS["t_final"]:
             raise ValueError(f"`t_final` must be at most {LIMITS['t_final']:g} in the app (each change reruns the "
                              f"flock and the basin map), got {self.t_final:g}.")
+        if self.omega * self.t_final > LIMITS["phase"]:
+            raise ValueError(f"`omega` times `t_final` must be at most {LIMITS['phase']:g} rad in the app (the pursuer "
+                             f"turns {LIMITS['phase'] / (2 * math.pi):.0f} times; every turn costs integration steps), "
+                             f"got {self.omega * self.t_final:.3g}; lower `omega` or `t_final`.")
         if self.noise > LIMITS["noise"]:
             raise ValueError(f"`noise` must be at most {LIMITS['noise']:g} in the app, got {self.noise:g}.")
 
