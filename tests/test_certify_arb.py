@@ -132,16 +132,30 @@ def test_a_box_holding_the_pursuer_has_no_finite_enclosure():
     assert not (fu < 0 or fu > 0)
 
 
-def test_spiral_jacobian_is_not_claimed_at_the_origin():
-    """r = |x| has a kink at the origin: the value is enclosed, the Jacobian is not finite there."""
+def test_spiral_jacobian_at_the_origin_encloses_every_nearby_derivative():
+    """r = |x| has a kink at the origin: on a box about it the Jacobian's enclosure holds, with u/r and v/r in
+    [-1, 1], the derivative at every point of the box where it exists (the generalised gradient that mean-value
+    arguments need). Reference: central differences of the float field (Model.field) at points off the origin."""
     model, kappa = MODELS["spiral, k/d^2"]
     U, V = _arb.interval(-0.01, 0.01), _arb.interval(-0.01, 0.01)
     (fu, fv), J = _arb.jacobian_enclosure(model, kappa, U, V)
     assert fu.is_finite() and fv.is_finite()
-    assert not all(J[i][j].is_finite() for i in range(2) for j in range(2))
+    assert all(J[i][j].is_finite() for i in range(2) for j in range(2))
     ref = float_field(model, kappa, [[0.0, 0.0], [0.01, -0.01], [-0.007, 0.003]])
     for f in ref:
         assert float(fu.lower()) - 1e-12 <= f[0] <= float(fu.upper()) + 1e-12
+    h = 1e-7
+    for ang in np.linspace(0.0, 2 * np.pi, 17)[:-1]:
+        p = 0.005 * np.array([np.cos(ang), np.sin(ang)])
+        cols = [(float_field(model, kappa, [p + h * e])[0] - float_field(model, kappa, [p - h * e])[0]) / (2 * h)
+                for e in np.eye(2)]
+        for i in range(2):
+            for j in range(2):
+                assert float(J[i][j].lower()) - 1e-6 <= cols[j][i] <= float(J[i][j].upper()) + 1e-6
+    # the kink is real: the derivative of f_u in u jumps across the origin (so no single Jacobian is claimed there)
+    left = (float_field(model, kappa, [[-1e-6 + h, 0]])[0] - float_field(model, kappa, [[-1e-6 - h, 0]])[0]) / (2 * h)
+    right = (float_field(model, kappa, [[1e-6 + h, 0]])[0] - float_field(model, kappa, [[1e-6 - h, 0]])[0]) / (2 * h)
+    assert abs(left[0] - right[0]) > 0.1
 
 
 def test_square_is_tight_across_zero():

@@ -161,16 +161,16 @@ def test_cli_polygon(capsys, tmp_path):
     status = main(["certify", "--check", str(path)])
     out, err = capsys.readouterr()
     assert status == 0 and "valid: the polygon" in out
-    status = main(["certify", "--method", "polygon", "--kappa", "1"])
+    status = main(["certify", "--method", "polygon", "--k1", "0", "--kappa", "1"])
     out, err = capsys.readouterr()
     assert status == 2 and out == ""
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "circle law" in lines[0]
 
 
-def test_spiral_law_and_bad_options_are_refused():
-    with pytest.raises(ValueError, match="circle law|spiral leader"):
-        certify_polygon(hk.HerdingParams(k=1.0, omega=2.0, R=2.0, k1=1.0))
+def test_kappa_for_the_circle_law_and_bad_options_are_refused():
+    with pytest.raises(ValueError, match="circle law"):
+        certify_polygon(CIRCLE, kappa=1.0)
     with pytest.raises(ValueError, match="delta"):
         certify_polygon(CIRCLE, delta=-1.0)
 

@@ -90,6 +90,13 @@ def square(x: Any) -> Any:
     return x * x
 
 
+def value(x: Any) -> Any:
+    """The ``arb`` value of a ball, of a :class:`Jet`, or of a jet of jets."""
+    while isinstance(x, Jet):
+        x = x.v
+    return x
+
+
 def _sqrt_nonnegative(x: Any) -> Any:
     """√x of a quantity known to be ≥ 0 (a sum of squares): the ball's negative part, an artefact, is dropped."""
     if isinstance(x, Jet):
@@ -99,7 +106,20 @@ def _sqrt_nonnegative(x: Any) -> Any:
 
 
 def hypot(u: Any, v: Any) -> Any:
-    """√(u² + v²): the evader's radius (its derivative is unbounded on a box that holds the origin)."""
+    """√(u² + v²): the evader's radius.
+
+    On jets over a box whose radius is not proved positive (the box may hold the origin,
+    where r = |x| has a kink) the partial derivatives u/r and v/r are enclosed by [−1, 1]:
+    r is 1-Lipschitz, so that ball holds its derivative wherever it exists and every
+    element of its generalised (Clarke) gradient, which is what mean-value arguments over
+    a box with a kink need. Elsewhere the derivative is the chain rule's.
+    """
+    if isinstance(u, Jet) or isinstance(v, Jet):
+        u, v = _jet(u), _jet(v)
+        s = _sqrt_nonnegative(square(u.v) + square(v.v))
+        if not value(s) > 0:
+            unit = arb(0, 1)  # [−1, 1]
+            return Jet(s, unit * u.du + unit * v.du, unit * u.dv + unit * v.dv)
     return _sqrt_nonnegative(square(u) + square(v))
 
 
@@ -211,17 +231,19 @@ class Jet:
 # --------------------------------------------------------------------------- the field
 
 
-def lone_field(model: Model, kappa: float, u: Any, v: Any) -> tuple[Any, Any]:
+def lone_field(model: Model, kappa: float, u: Any, v: Any, r: Any = None) -> tuple[Any, Any]:
     """(u̇, v̇) of a lone evader at (u, v) in the frame turning with the pursuer, from :mod:`herdkit.model._formulas`.
 
     ``u``, ``v``: balls (``arb``) or :class:`Jet` numbers, at the current ``ctx`` precision.
     The pursuer is at (r_p, 0) with r_p = R e^{k1 (r − κ)}, r = hypot(u, v) (R for the
     circle law), and the frame turns at ω, as in :meth:`herdkit.model.Model.field` for one
-    evader without a speed limit.
+    evader without a speed limit. ``r``: an enclosure of hypot(u, v) to use instead (a
+    :class:`Jet` whose derivatives enclose u/r and v/r on a sector about the origin).
     """
     law, p = model.evader, model.pursuer
     a, b, c = law.coefficients
-    r = hypot(u, v)
+    if r is None:
+        r = hypot(u, v)
     rp = F.pursuer_radius(r, p.R, p.k1, kappa)
     f = F.speed_over_distance(law.code, a, b, c, square(u - rp) + square(v))
     return F.uv_velocity(u, v, rp, f, p.omega)

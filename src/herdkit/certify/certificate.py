@@ -161,17 +161,18 @@ def _polygon_dict(cert: Any) -> dict[str, Any]:
         "method": "polygon",
         "claim": ("the polygon `set.vertices` (counter-clockwise) lies in the basin of attraction of the one "
                   "equilibrium in `equilibrium.box` of a lone evader's field in the frame turning with the pursuer, "
-                  "for `model` (the circle law): the field points strictly inwards on every edge, the only zero of "
-                  "the field in the polygon is that equilibrium, and div f < 0 on it (Bendixson-Dulac with B = 1), "
-                  "so by Poincare-Bendixson every solution starting in it converges to the equilibrium"),
+                  "for `model` and `kappa`: the field points strictly inwards on every edge, the only zero of "
+                  "the field in the polygon is that equilibrium, and div(B f) < 0 on it for the Dulac function B of "
+                  "`dulac` (Bendixson-Dulac), so by Poincare-Bendixson every solution starting in it converges to "
+                  "the equilibrium"),
         "precision": cert.precision,
         "model": _hexify(cert.model.to_dict()),
-        "kappa": None,
+        "kappa": None if cert.kappa is None else hexf(cert.kappa),
         "equilibrium": {"box": [hexf(x) for x in eq.box],
                         "preconditioner": [[hexf(x) for x in row] for row in eq.preconditioner],
                         "enclosure": [hexf(x) for x in eq.enclosure], "kind": eq.kind},
         "set": {"type": "polygon", "vertices": [[hexf(u), hexf(v)] for u, v in cert.vertices]},
-        "dulac": {"function": "1", "checked": "div f < 0 on every box of the cover that is not outside"},
+        "dulac": _dulac_dict(cert.dulac),
         "edge_columns": EDGE_COLUMNS,
         "edges": [[i, path, hexf(bound)] for i, path, bound in cert.edges],
         "root": [hexf(x) for x in cert.root],
@@ -180,8 +181,18 @@ def _polygon_dict(cert: Any) -> dict[str, Any]:
                   for path, box, verdict, bound in cert.cover],
         "summary": {"area": cert.area, "pi_roa_radius": cert.pi_roa_radius, "equilibrium": eq.to_dict(),
                     "vertices": len(cert.vertices), "edge_pieces": len(cert.edges), "boxes": len(cert.cover),
+                    "contains_kappa_circle": cert.contains_kappa_circle,
                     "seconds": cert.seconds, "herdkit": __version__, "python-flint": flint.__version__},
     }
+
+
+def _dulac_dict(dulac: Any) -> dict[str, Any]:
+    if dulac.is_one:
+        return {"function": "1", "checked": "div f < 0 on every box of the cover that is not outside"}
+    return {"function": "exp(phi)", "monomials": [list(m) for m in dulac.monomials],
+            "coefficients": [hexf(c) for c in dulac.coefficients],
+            "checked": ("div f + grad(phi) . f < 0, phi = sum of coefficients[n] u^i v^j with (i, j) = monomials[n], "
+                        "on every box of the cover that is not outside")}
 
 
 def write_certificate(cert: Any, path: str | Path) -> None:
@@ -262,17 +273,17 @@ def _check(data: dict[str, Any]) -> dict[str, Any]:
             raise Rejected("kappa is not positive")
     with ctx.workprec(prec):
         if method == "polygon":
-            return _check_polygon(data, model)
+            return _check_polygon(data, model, kappa)
         return _check_ellipse(data, model, kappa)
 
 
-def _check_polygon(data: dict[str, Any], model: Model) -> dict[str, Any]:
+def _check_polygon(data: dict[str, Any], model: Model, kappa: float) -> dict[str, Any]:
     from .polygon import COVER_VERDICTS, check_polygon
 
-    if not model.is_circle_law:
-        raise Rejected("a polygon certificate covers the circle law only")
-    if _get(data, "kappa") is not None:
-        raise Rejected("a polygon certificate has no kappa")
+    from .polygon import Dulac
+
+    if model.is_circle_law and _get(data, "kappa") is not None:
+        raise Rejected("a polygon certificate of the circle law has no kappa")
     X, Y, Z = _equilibrium_entry(data)
     s = _get(data, "set")
     if not isinstance(s, dict) or s.get("type") != "polygon":
@@ -281,9 +292,18 @@ def _check_polygon(data: dict[str, Any], model: Model) -> dict[str, Any]:
     if not (isinstance(raw, list) and len(raw) >= 3 and all(isinstance(r, list) and len(r) == 2 for r in raw)):
         raise Rejected("the polygon's vertices are not a list of at least 3 points (u, v)")
     vertices = [(unhex(r[0], "a vertex"), unhex(r[1], "a vertex")) for r in raw]
-    dulac = _get(data, "dulac")
-    if not isinstance(dulac, dict) or dulac.get("function") != "1":
-        raise Rejected("the Dulac function is not B = 1, the one this herdkit checks")
+    dulac_raw = _get(data, "dulac")
+    if not isinstance(dulac_raw, dict) or dulac_raw.get("function") not in ("1", "exp(phi)"):
+        raise Rejected("the Dulac function is not B = 1 or B = exp(phi), the ones this herdkit checks")
+    if dulac_raw["function"] == "1":
+        dulac = Dulac()
+    else:
+        mons, coefs = _get(dulac_raw, "monomials"), _get(dulac_raw, "coefficients")
+        if not (isinstance(mons, list) and isinstance(coefs, list) and len(mons) == len(coefs) and mons
+                and all(isinstance(m, list) and len(m) == 2 and all(isinstance(e, int) and not isinstance(e, bool)
+                                                                    and 0 <= e <= 20 for e in m) for m in mons)):
+            raise Rejected("the Dulac polynomial's monomials are not pairs of exponents (i, j), one per coefficient")
+        dulac = Dulac(mons, [unhex(c, "a Dulac coefficient") for c in coefs])
     if _get(data, "edge_columns") != EDGE_COLUMNS:
         raise Rejected(f"the edge columns are not {EDGE_COLUMNS}")
     edge_rows = []
@@ -305,7 +325,7 @@ def _check_polygon(data: dict[str, Any], model: Model) -> dict[str, Any]:
             raise Rejected(f"box {k} is not a row [path, verdict, u_lo, u_hi, v_lo, v_hi, bound]")
         bound = None if row[1] == "outside" else unhex(row[6], f"box {k}'s bound")
         cover_rows.append((row[0], row[1], _box(row[2:6], f"box {k}"), bound))
-    return check_polygon(Rejected, vertices, X, Y, Z, model, root, edge_rows, cover_rows)
+    return check_polygon(Rejected, vertices, X, Y, Z, model, root, edge_rows, cover_rows, kappa, dulac)
 
 
 def _equilibrium_entry(data: dict[str, Any]) -> tuple:

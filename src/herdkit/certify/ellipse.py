@@ -280,6 +280,8 @@ class EllipseCertificate:
             "method": "ellipse",
             "area": self.area if self.certified else None,
             "pi_roa_radius": self.pi_roa_radius if self.certified else None,
+            "contains_kappa_circle": (None if self.kappa is None else
+                                      bool(self.certified and self.pi_roa_radius >= self.kappa)),
             "equilibrium": self.equilibrium.to_dict(),
             "seconds": self.seconds,
             "set": {"type": "ellipse", "center": [float(x) for x in self.center],

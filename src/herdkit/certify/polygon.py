@@ -67,10 +67,12 @@ EDGE_DEPTH = 16
 """Most bisections of one edge's parameter interval."""
 MAX_DEPTH = 40
 """Most bisections from the cover's root box to a box."""
-MAX_BOXES = 200_000
+MAX_BOXES = 500_000
 """Most boxes (edge pieces and cover boxes together) one proof examines."""
 
 COVER_VERDICTS = ("regular", "equilibrium", "outside")
+SECTORS = 64
+"""Angle sectors of a cover box about the origin under the spiral law (see :meth:`Checker.box_field`)."""
 
 
 # --------------------------------------------------------------------------- exact geometry in balls
@@ -85,11 +87,59 @@ def _sign(x: arb) -> int:
     return 1 if x > 0 else (-1 if x < 0 else 0)
 
 
-class Checker:
-    """The proof's numbers for one model and one polygon (vertices: a CCW list of float pairs)."""
+def _power(x: Any, n: int) -> Any:
+    """x^n for an integer n ≥ 0 by products (1 for n = 0, on any number type)."""
+    out = 1
+    for _ in range(n):
+        out = x * out
+    return out
 
-    def __init__(self, model: Model, vertices: list[tuple[float, float]]) -> None:
+
+class Dulac:
+    """A Dulac function B = exp(φ), φ = Σ c_ij u^i v^j (the monomials (i, j) with float coefficients c_ij, taken
+    exactly); no monomials is B = 1. div(B f) = B (div f + ∇φ · f), so its sign is that of div f + ∇φ · f."""
+
+    def __init__(self, monomials: Any = (), coefficients: Any = ()) -> None:
+        self.monomials = tuple((int(i), int(j)) for i, j in monomials)
+        self.coefficients = tuple(float(c) for c in coefficients)
+        if len(self.monomials) != len(self.coefficients):
+            raise ValueError("the Dulac function needs one coefficient per monomial.")
+
+    @property
+    def is_one(self) -> bool:
+        return not self.monomials
+
+    def gradient(self, U: Any, V: Any) -> tuple[Any, Any]:
+        """(∂φ/∂u, ∂φ/∂v) over the balls U × V (or at float points, in floats, or on jets)."""
+        gu, gv = 0 * U, 0 * V
+        for (i, j), c in zip(self.monomials, self.coefficients):
+            if i:
+                gu = gu + (c * i) * _power(U, i - 1) * _power(V, j)
+            if j:
+                gv = gv + (c * j) * _power(U, i) * _power(V, j - 1)
+        return gu, gv
+
+    def text(self) -> str:
+        if self.is_one:
+            return "B = 1 (div f < 0)"
+        return f"B = exp(phi), phi a polynomial of degree {max(i + j for i, j in self.monomials)} (div(B f) < 0)"
+
+    def to_dict(self) -> dict[str, Any]:
+        if self.is_one:
+            return {"function": "1"}
+        return {"function": "exp(phi)", "monomials": [list(m) for m in self.monomials],
+                "coefficients": list(self.coefficients)}
+
+
+class Checker:
+    """The proof's numbers for one model and one polygon (vertices: a CCW list of float pairs); ``kappa`` for the
+    spiral law, ``dulac`` the Dulac function (default B = 1)."""
+
+    def __init__(self, model: Model, vertices: list[tuple[float, float]], kappa: float = 0.0,
+                 dulac: Dulac | None = None) -> None:
         self.model = model
+        self.kappa = float(kappa)
+        self.dulac = dulac if dulac is not None else Dulac()
         self.V = [(float(u), float(v)) for u, v in vertices]
         n = len(self.V)
         self.n = n
@@ -101,9 +151,12 @@ class Checker:
 
     def field(self, u: Any, v: Any) -> tuple[Any, Any]:
         """(u̇, v̇) on balls or jets from :mod:`herdkit.model._formulas`, the pursuer at (R, 0) (the circle law: no
-        r = hypot(u, v), whose derivative is unbounded at the origin)."""
+        r = hypot(u, v), whose derivative is unbounded at the origin); under the spiral law, the lone evader's field of
+        :func:`._arb.lone_field` at κ (r's derivative enclosed by [−1, 1] on a box about the origin)."""
         from ..model import _formulas as F
 
+        if not self.model.is_circle_law:
+            return _arb.lone_field(self.model, self.kappa, u, v)
         law, pur = self.model.evader, self.model.pursuer
         a, b, c = law.coefficients
         f = F.speed_over_distance(law.code, a, b, c, square(u - pur.R) + square(v))
@@ -211,12 +264,62 @@ class Checker:
 
     # ---- (ii), (iii) cover boxes
     def box_field(self, box: Box) -> tuple[bool, arb]:
-        """(f ≠ 0 proved on the box, the enclosure of div f = trace J over it)."""
-        ju, jv = Jet.variables(*box_arbs(box))
+        """(f ≠ 0 proved on the box, the enclosure over it of div f = trace J, plus ∇φ · f for B = exp(φ)).
+
+        Under the spiral law a box about the origin, where r = |x| has a kink, is taken in
+        :data:`SECTORS` angle sectors: on the points of the box at polar angle in a sector Ψ
+        (all but the origin itself, a null set that Green's theorem does not see), u/r and
+        v/r lie in cos Ψ and sin Ψ, and the bound is the largest over the sectors.
+        """
+        U, V = box_arbs(box)
+        ju, jv = Jet.variables(U, V)
+        if not self.model.is_circle_law and not _arb.hypot(U, V) > 0:
+            r_ball = _arb.hypot(U, V)
+            nonzero, q = True, None
+            two_pi = 2 * arb.pi()
+            for i in range(SECTORS):
+                psi = arb.union(arb(i) / SECTORS, arb(i + 1) / SECTORS) * two_pi
+                r = Jet(r_ball, psi.cos(), psi.sin())
+                gu, gv = _arb.lone_field(self.model, self.kappa, ju, jv, r)
+                nz, qi = self._quantity(U, V, gu, gv)
+                nonzero = nonzero and nz
+                q = qi if q is None else q.union(qi)
+            return nonzero, q
         gu, gv = self.field(ju, jv)
+        nonzero, q = self._quantity(U, V, gu, gv)
+        if not self.model.is_circle_law and not q < 0:
+            q = self._centred(box, q)
+        return nonzero, q
+
+    def _centred(self, box: Box, natural: arb) -> arb:
+        """The mean-value form q(m) + ∇q(X) · (X − m) of q = div f + ∇φ · f over the box X (m its midpoint), with ∇q
+        from jets of jets (second derivatives of f); the natural enclosure when that is not tighter."""
+        U, V = box_arbs(box)
+        iu, iv = Jet.variables(U, V)
+        one, zero = Jet(arb(1), arb(0), arb(0)), Jet(arb(0), arb(0), arb(0))
+        ju, jv = Jet(iu, one, zero), Jet(iv, zero, one)
+        gu, gv = self.field(ju, jv)
+        q = gu.du + gv.dv
+        if not self.dulac.is_one:
+            pu, pv = self.dulac.gradient(iu, iv)
+            q = q + pu * gu.v + pv * gv.v
+        mu, mv = midpoint(box)
+        mju, mjv = Jet.variables(arb(mu), arb(mv))
+        hu, hv = self.field(mju, mjv)
+        _, qm = self._quantity(arb(mu), arb(mv), hu, hv)
+        if not (q.du.is_finite() and q.dv.is_finite() and qm.is_finite()):
+            return natural
+        centred = qm + q.du * (U - mu) + q.dv * (V - mv)
+        return centred if (not natural.is_finite() or centred.upper() < natural.upper()) else natural
+
+    def _quantity(self, U: arb, V: arb, gu: Jet, gv: Jet) -> tuple[bool, arb]:
         fu, fv, j11, j22 = gu.v, gv.v, gu.du, gv.dv
         nonzero = bool(fu > 0 or fu < 0 or fv > 0 or fv < 0)
-        return nonzero, j11 + j22
+        q = j11 + j22
+        if not self.dulac.is_one:
+            pu, pv = self.dulac.gradient(U, V)
+            q = q + pu * fu + pv * fv
+        return nonzero, q
 
     # ---- the PI-ROA disc
     def disc_inside(self, rho: float) -> bool:
@@ -334,6 +437,123 @@ def basin_polygon(params: Any, *, delta: float = 5e-4, theta: float = 1e-3, rho:
     return np.ascontiguousarray(poly, dtype=float)
 
 
+def _float_lone_field(model: Model, kappa: float):
+    """The lone evader's turning-frame field in floats (either law), from :mod:`herdkit.model._formulas`."""
+    from ..model import _formulas as F
+
+    law, pur = model.evader, model.pursuer
+    a, b, c = law.coefficients
+
+    def f(x: np.ndarray) -> np.ndarray:
+        u, v = x[..., 0], x[..., 1]
+        rp = F.pursuer_radius(np.hypot(u, v), pur.R, pur.k1, kappa)
+        s = F.speed_over_distance(law.code, a, b, c, (u - rp) ** 2 + v * v)
+        fu, fv = F.uv_velocity(u, v, rp, s, pur.omega)
+        return np.stack([fu, fv], axis=-1)
+
+    return f
+
+
+SPIRAL_STARTS = (1.2, 1.25, 1.3, 1.35, 1.4)
+"""The start radii (in units of κ) that :func:`spiral_polygon` tries for its traced curve."""
+
+
+def spiral_polygon(params: Any, kappa: float, *, theta: float = 0.01, spacing: float = 2e-3,
+                   margin: float = 0.05) -> np.ndarray:
+    """The float vertices (m, 2), counter-clockwise, of a trapping polygon of the spiral leader around the disc r ≤ κ.
+
+    In the turning frame the leader circles the equilibrium (clockwise). From a start p0 at
+    radius r0 (tried: :data:`SPIRAL_STARTS` times κ, at 24 angles) a curve is traced
+    forwards along the field turned outwards by the angle ``theta`` (rad), so that the field
+    itself crosses it inwards at that angle, for one full turn about the origin, to p1 on
+    the ray through p0; the segment p1 → p0 closes it. The field crosses that segment in its
+    sense of rotation, inwards when p1 lies inside p0 (the curve contracts over a turn).
+    The first start whose curve contracts and keeps a distance of at least (1 + ``margin``) κ
+    from the origin is taken; ValueError when none does. ``spacing``: the vertices' spacing.
+    """
+    from scipy.integrate import solve_ivp
+
+    model = as_model(params)
+    f = _float_lone_field(model, kappa)
+    c, sn = math.cos(theta), math.sin(theta)
+
+    def turned(t, y):
+        fu, fv = f(np.asarray(y))
+        return [c * fu - sn * fv, sn * fu + c * fv]
+
+    for r0 in SPIRAL_STARTS:
+        for k in range(24):
+            phi0 = 2 * math.pi * k / 24
+            y0 = [kappa * r0 * math.cos(phi0), kappa * r0 * math.sin(phi0)]
+
+            sol = solve_ivp(turned, (0.0, 8 * math.pi / model.omega), y0, method="DOP853", rtol=1e-10, atol=1e-12,
+                            dense_output=True, max_step=0.05)
+            ang = np.unwrap(np.arctan2(sol.y[1], sol.y[0]))
+            ang = ang - ang[0]
+            past = np.nonzero(ang <= -2 * math.pi)[0]
+            if len(past) == 0:
+                continue
+            i = int(past[0])
+            from scipy.optimize import brentq
+
+            def wrapped(t):
+                y = sol.sol(t)
+                a = np.unwrap([ang[i - 1], math.atan2(y[1], y[0])])[1]
+                return a + 2 * math.pi
+
+            t_end = brentq(wrapped, sol.t[i - 1], sol.t[i], xtol=1e-14)
+            dense = sol.sol(np.linspace(0.0, t_end, 20001)).T
+            radii = np.hypot(dense[:, 0], dense[:, 1])
+            if not (radii[-1] < radii[0] * (1 - 1e-3) and radii.min() >= (1 + margin) * kappa):
+                continue
+            step = np.hypot(*np.diff(dense, axis=0).T)
+            arc = np.concatenate([[0.0], np.cumsum(step)])
+            m = max(8, int(math.ceil(arc[-1] / spacing)))
+            ts = np.interp(np.linspace(0.0, arc[-1], m + 1), arc, np.linspace(0.0, t_end, 20001))
+            poly = sol.sol(ts).T
+            x, y = poly[:, 0], poly[:, 1]
+            if np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)) < 0:
+                poly = poly[::-1]
+            return np.ascontiguousarray(poly, dtype=float)
+    raise ValueError("no traced curve of the spiral leader contracts over a turn around the disc r <= kappa; "
+                     "try another `theta`.")
+
+
+def fit_dulac(params: Any, kappa: float, vertices: np.ndarray, *, degree: int = 4, n: int = 121,
+              bound: float = 30.0) -> Dulac:
+    """A Dulac function B = exp(φ), φ a polynomial of ``degree`` in (u, v), for the polygon: the coefficients
+    minimise the largest value of div f + ∇φ · f over an n × n lattice of points in the polygon (a linear
+    program, coefficients within ± ``bound``). Floats, a guess: the proof decides."""
+    from scipy.optimize import linprog
+
+    from ..roa.manifold import points_in_polygon
+
+    model = as_model(params)
+    f = _float_lone_field(model, kappa)
+    lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+    U, V = np.meshgrid(np.linspace(lo[0], hi[0], n), np.linspace(lo[1], hi[1], n))
+    pts = np.column_stack([U.ravel(), V.ravel()])
+    pts = pts[points_in_polygon(pts, vertices)]
+    h = 1e-6
+    F0 = f(pts)
+    div = ((f(pts + [h, 0.0])[:, 0] - f(pts - [h, 0.0])[:, 0])
+           + (f(pts + [0.0, h])[:, 1] - f(pts - [0.0, h])[:, 1])) / (2 * h)
+    mons = [(i, j) for i in range(degree + 1) for j in range(degree + 1 - i) if i + j > 0]
+    probe = Dulac(mons, np.zeros(len(mons)))
+    cols = []
+    for k in range(len(mons)):
+        one = Dulac([mons[k]], [1.0])
+        gu, gv = one.gradient(pts[:, 0], pts[:, 1])
+        cols.append(gu * F0[:, 0] + gv * F0[:, 1])
+    A = np.column_stack(cols + [-np.ones(len(pts))])
+    cost = np.zeros(len(mons) + 1)
+    cost[-1] = 1.0
+    res = linprog(cost, A_ub=A, b_ub=-div, bounds=[(-bound, bound)] * len(mons) + [(None, None)], method="highs")
+    if res.status != 0 or res.x is None:
+        return probe
+    return Dulac(mons, [float(x) for x in res.x[:-1]])
+
+
 # --------------------------------------------------------------------------- results
 
 
@@ -364,19 +584,22 @@ class PolygonCertificate:
     precision: int = _arb.PRECISION
     message: str = ""
     extra: dict = field(default_factory=dict)
-
-    @property
-    def kappa(self) -> None:
-        return None
+    kappa: float | None = None
+    dulac: Dulac = field(default_factory=Dulac)
+    contains_kappa_circle: bool | None = None
 
     def summary(self) -> dict[str, Any]:
         counts = {v: sum(1 for b in self.cover if b[2] == v) for v in COVER_VERDICTS}
         return {"certified": self.certified, "method": "polygon",
                 "area": self.area if self.certified else None,
                 "pi_roa_radius": self.pi_roa_radius if self.certified else None,
+                "contains_kappa_circle": (None if self.kappa is None else
+                                          bool(self.certified and self.contains_kappa_circle)),
                 "polygon_area": self.area, "vertices": len(self.vertices),
+                "set": {"type": "polygon", "vertices": len(self.vertices)},
                 "equilibrium": self.equilibrium.to_dict(), "seconds": self.seconds,
-                "model": self.model.to_dict(), "kappa": None, "dulac": "B = 1 (div f < 0)",
+                "model": self.model.to_dict(), "kappa": self.kappa, "dulac": self.dulac.text(),
+                "dulac_function": self.dulac.to_dict(),
                 "edge_pieces": len(self.edges), "boxes": len(self.cover), "verdicts": counts,
                 "undecided_edges": [list(e) for e in self.undecided_edges],
                 "undecided": len(self.undecided_boxes) + len(self.undecided_edges),
@@ -397,17 +620,17 @@ class PolygonCertificate:
 # --------------------------------------------------------------------------- the proof
 
 
-def _krawczyk_box(model: Model, center: np.ndarray, half: float) -> EquilibriumEnclosure | None:
+def _krawczyk_box(model: Model, center: np.ndarray, half: float, kappa: float = 0.0) -> EquilibriumEnclosure | None:
     from .equilibrium import _newton
 
-    x, Jm = _newton(model, 0.0, np.asarray(center, float))
+    x, Jm = _newton(model, kappa, np.asarray(center, float))
     Y = np.linalg.inv(Jm)
     while half > 1e-9:
         box = (float(x[0] - half), float(x[0] + half), float(x[1] - half), float(x[1] + half))
-        ku, kv = krawczyk(model, 0.0, box, Y)
+        ku, kv = krawczyk(model, kappa, box, Y)
         if inside_interior(ku, kv, box):
             enc = hull_box(ku, kv)
-            _, Jz = _arb.jacobian_enclosure(model, 0.0, *box_arbs(enc))
+            _, Jz = _arb.jacobian_enclosure(model, kappa, *box_arbs(enc))
             kind, tr, det = classify_jacobian(Jz)
             return EquilibriumEnclosure(box, ((float(Y[0, 0]), float(Y[0, 1])), (float(Y[1, 0]), float(Y[1, 1]))),
                                         enc, kind, (float_lower(tr), float_upper(tr)), (float_lower(det), float_upper(det)))
@@ -494,33 +717,52 @@ def _pi_roa(chk: Checker, vertices: np.ndarray) -> float:
 
 
 @refuse_overflow
-def certify_polygon(params: Any, polygon: Any = None, *, delta: float = 5e-4, theta: float = 1e-3, rho: float = 0.015,
-                    spacing: float = 1.5e-3, edge_depth: int = EDGE_DEPTH, max_depth: int = MAX_DEPTH,
-                    max_boxes: int = MAX_BOXES) -> PolygonCertificate:
-    """Prove that a polygon lies in the basin of the stable equilibrium of the circle law (see the module docstring).
+def certify_polygon(params: Any, polygon: Any = None, *, kappa: float | None = None, delta: float = 5e-4,
+                    theta: float | None = None, rho: float = 0.015, spacing: float | None = None,
+                    dulac: Dulac | None = None, dulac_degree: int = 4, edge_depth: int = EDGE_DEPTH,
+                    max_depth: int = MAX_DEPTH, max_boxes: int = MAX_BOXES) -> PolygonCertificate:
+    """Prove that a polygon lies in the basin of the stable equilibrium (see the module docstring).
 
-    ``polygon``: vertices (m, 2) (either orientation; taken as floats, exactly); default
-    :func:`basin_polygon` with ``delta``, ``theta``, ``rho``, ``spacing``. ``edge_depth``,
-    ``max_depth``, ``max_boxes``: the budget. Spiral-law models are refused.
+    Circle law: ``polygon`` (vertices (m, 2), either orientation, taken as floats, exactly)
+    defaults to :func:`basin_polygon` with ``delta``, ``theta`` (default 1e-3), ``rho``,
+    ``spacing`` (default 1.5e-3), and the Dulac function to B = 1. Spiral leader at ``kappa``
+    (default :data:`herdkit.params.DEFAULT_KAPPA`): ``polygon`` defaults to the trapping
+    polygon of :func:`spiral_polygon` with ``theta`` (default 0.01) and ``spacing`` (default
+    2e-3), and ``dulac`` to :func:`fit_dulac`'s B = exp(φ) with φ of degree ``dulac_degree``;
+    ``contains_kappa_circle`` then says whether the disc r ≤ κ is proved inside the polygon.
+    ``edge_depth``, ``max_depth``, ``max_boxes``: the budget.
     """
-    from .._validate import integer
+    from .._validate import integer, positive
 
     t0 = time.perf_counter()
     model = as_model(params)
     _arb.check_model(model)
-    if not model.is_circle_law:
-        raise ValueError("the polygon certificate follows the saddle's stable manifold, which the spiral leader "
-                         "(k1 > 0) has not under the paper's conditions; use the ellipse method for it.")
+    spiral = not model.is_circle_law
+    if not spiral and kappa is not None:
+        raise ValueError("`kappa` only applies to the spiral law (k1 > 0); the circle law has no kappa.")
+    if spiral:
+        from ..params import DEFAULT_KAPPA
+
+        kappa = positive("kappa", DEFAULT_KAPPA if kappa is None else kappa)
+    k = float(kappa) if spiral else 0.0
+    theta = (0.01 if spiral else 1e-3) if theta is None else theta
+    spacing = (2e-3 if spiral else 1.5e-3) if spacing is None else spacing
     edge_depth = integer("edge_depth", edge_depth, minimum=1, maximum=60)
     max_depth = integer("max_depth", max_depth, minimum=2, maximum=200)
     max_boxes = integer("max_boxes", max_boxes, minimum=1, maximum=10_000_000)
+    dulac_degree = integer("dulac_degree", dulac_degree, minimum=1, maximum=10)
     if polygon is None:
-        from .._validate import positive
-
-        delta, theta, rho, spacing = (positive(n, x) for n, x in
-                                      (("delta", delta), ("theta", theta), ("rho", rho), ("spacing", spacing)))
-        V = basin_polygon(params, delta=delta, theta=theta, rho=rho, spacing=spacing)
+        if spiral:
+            theta, spacing = (positive(n, x) for n, x in (("theta", theta), ("spacing", spacing)))
+            V = spiral_polygon(params, k, theta=theta, spacing=spacing)
+            construction = {"theta": theta, "spacing": spacing, "dulac_degree": dulac_degree}
+        else:
+            delta, theta, rho, spacing = (positive(n, x) for n, x in
+                                          (("delta", delta), ("theta", theta), ("rho", rho), ("spacing", spacing)))
+            V = basin_polygon(params, delta=delta, theta=theta, rho=rho, spacing=spacing)
+            construction = {"delta": delta, "theta": theta, "rho": rho, "spacing": spacing}
     else:
+        construction = None
         V = np.asarray(polygon, dtype=float).reshape(-1, 2)
         if len(V) > 1 and np.all(V[0] == V[-1]):
             V = V[:-1]
@@ -529,60 +771,63 @@ def certify_polygon(params: Any, polygon: Any = None, *, delta: float = 5e-4, th
         x, y = V[:, 0], V[:, 1]
         if np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)) < 0:
             V = V[::-1].copy()
+    if dulac is None:
+        dulac = fit_dulac(params, k, V, degree=dulac_degree) if spiral else Dulac()
     from ..equilibria import equilibria
 
+    eqs = equilibria(params, k) if spiral else equilibria(params)
     with ctx.workprec(_arb.PRECISION):
-        chk = Checker(model, [tuple(r) for r in V])
+        chk = Checker(model, [tuple(r) for r in V], k, dulac)
         problems = []
         why = chk.simple()
         if why is not None:
             problems.append(f"the polygon is not proved simple: {why}")
-        stable = [eq for eq in equilibria(params) if chk.point_inside(*eq.uv)]
+        stable = [e for e in eqs if chk.point_inside(*e.uv)]
         eq = None
         if stable:
-            eq = _krawczyk_box(model, stable[0].uv, 0.05 * max(1.0, math.hypot(*stable[0].uv)))
+            eq = _krawczyk_box(model, stable[0].uv, 0.05 * max(1.0, math.hypot(*stable[0].uv)), k)
         if eq is None or eq.kind != "stable":
             problems.append("no stable equilibrium inside the polygon is proved by the Krawczyk test")
             from .equilibrium import enclose_equilibrium
 
-            eq = eq or enclose_equilibrium(model, None, equilibria(params)[0].uv)
+            eq = eq or enclose_equilibrium(model, k if spiral else None, eqs[0].uv)
         edges, und_e, used = prove_edges(chk, edge_depth, max_boxes)
         root = root_box(V)
         cover, und_b = prove_cover(chk, root, eq.box, max_depth, max(1, max_boxes - used))
         area = float_lower(chk.signed_area())
         radius = _pi_roa(chk, V)
+        holds_circle = bool(chk.disc_inside(k)) if spiral else None
     certified = not problems and not und_e and not und_b
     if certified:
         message = f"proved: {len(edges)} edge pieces and {len(cover)} boxes decided"
     else:
         message = "not proved: " + "; ".join(problems + ([f"{len(und_e)} edge pieces undecided"] if und_e else [])
                                             + ([f"{len(und_b)} boxes undecided"] if und_b else []))
-    extra = {"construction": None if polygon is not None else
-             {"delta": delta, "theta": theta, "rho": rho, "spacing": spacing}}
+    extra = {"construction": construction}
     return PolygonCertificate(bool(certified), model, V, eq, root, tuple(edges), tuple(cover), tuple(und_e),
                               tuple(und_b), tuple(problems), area, radius, time.perf_counter() - t0,
-                              _arb.PRECISION, message, extra)
+                              _arb.PRECISION, message, extra, k if spiral else None, dulac, holds_circle)
 
 
 # --------------------------------------------------------------------------- re-checking a file's content
 
 
 def check_polygon(rejected: type, vertices: list, eq_box: Box, Y: Any, Z: Box, model: Model, root: Box,
-                  edge_rows: list, cover_rows: list) -> dict[str, Any]:
+                  edge_rows: list, cover_rows: list, kappa: float = 0.0, dulac: Dulac | None = None) -> dict[str, Any]:
     """Re-verify a polygon proof (raises ``rejected`` with the reason); the summary when valid."""
-    chk = Checker(model, vertices)
+    chk = Checker(model, vertices, kappa, dulac)
     if not chk.signed_area() > 0:
         raise rejected("the polygon is not proved counter-clockwise")
     why = chk.simple()
     if why is not None:
         raise rejected(f"the polygon is not proved simple ({why})")
-    ku, kv = krawczyk(model, 0.0, eq_box, Y)
+    ku, kv = krawczyk(model, chk.kappa, eq_box, Y)
     if not inside_interior(ku, kv, eq_box):
         raise rejected("the Krawczyk test fails on the equilibrium's box")
     k_box = hull_box(ku, kv)
     if not (Z[0] <= k_box[0] and k_box[1] <= Z[1] and Z[2] <= k_box[2] and k_box[3] <= Z[3]):
         raise rejected("the equilibrium's enclosure does not contain K(X)")
-    _, J = _arb.jacobian_enclosure(model, 0.0, *box_arbs(Z))
+    _, J = _arb.jacobian_enclosure(model, chk.kappa, *box_arbs(Z))
     kind = classify_jacobian(J)[0]
     if kind != "stable":
         raise rejected(f"the equilibrium is not proved stable on its enclosure (it is {kind})")
@@ -626,14 +871,16 @@ def check_polygon(rejected: type, vertices: list, eq_box: Box, Y: Any, Z: Box, m
         if bound != stored:
             raise rejected(f"box {k}'s bound {stored!r} is not the recomputed {bound!r}")
         if not div < 0:
-            raise rejected(f"box {k}'s bound {bound!r} on div f is not negative")
+            raise rejected(f"box {k}'s bound {bound!r} on div(B f) / B is not negative")
         if verdict == "regular" and not nonzero:
             raise rejected(f"box {k} is marked regular but f is not proved nonzero on it")
         if verdict == "equilibrium" and not (eq_box[0] <= box[0] and box[1] <= eq_box[1] and eq_box[2] <= box[2]
                                              and box[3] <= eq_box[3]):
             raise rejected(f"box {k} is marked equilibrium but does not lie in the Krawczyk box")
     V = np.array(chk.V)
-    return {"method": "polygon", "model": model.to_dict(), "kappa": None, "area": float_lower(chk.signed_area()),
-            "pi_roa_radius": _pi_roa(chk, V), "vertices": chk.n, "edge_pieces": len(edge_rows),
-            "boxes": len(cover_rows), "verdicts": counts, "equilibrium": {"enclosure": list(Z), "box": list(eq_box)},
-            "dulac": "B = 1"}
+    spiral = not model.is_circle_law
+    return {"method": "polygon", "model": model.to_dict(), "kappa": chk.kappa if spiral else None,
+            "area": float_lower(chk.signed_area()), "pi_roa_radius": _pi_roa(chk, V),
+            "contains_kappa_circle": bool(chk.disc_inside(chk.kappa)) if spiral else None, "vertices": chk.n,
+            "edge_pieces": len(edge_rows), "boxes": len(cover_rows), "verdicts": counts,
+            "equilibrium": {"enclosure": list(Z), "box": list(eq_box)}, "dulac": chk.dulac.text()}

@@ -25,15 +25,19 @@ def register(sub) -> None:
             "--out writes the certificate (JSON, every number a float.hex string); --check re-verifies a "
             "certificate from the file alone (exit 1 when it is rejected, with the reason). The lone evader's "
             "field: the circle law, or the spiral law fed back from the evader itself at --kappa. The law's "
-            "defaults are the paper's worked example. --method polygon (circle law only) proves instead a polygon "
-            "along the saddle's stable manifold, by Poincare-Bendixson: the field points strictly into it on every "
-            "edge, its only equilibrium is the stable one and div f < 0 on it (Bendixson-Dulac)."
+            "defaults are the paper's worked example. --method polygon proves instead a polygon by Poincare-Bendixson: "
+            "the field points strictly into it on every edge, its only equilibrium is the stable one and "
+            "div(B f) < 0 on it (Bendixson-Dulac). For the circle law the polygon follows the saddle's stable "
+            "manifold (B = 1); for the spiral leader it is a trapping polygon around the circle r = kappa, with "
+            "B = exp(phi), phi a fitted polynomial, and contains_kappa_circle says whether every start on that "
+            "circle is proved to converge."
         ),
     )
     add_law_arguments(p)
     p.add_argument("--method", choices=("ellipse", "polygon"), default="ellipse",
-                   help="the certified set: a Lyapunov ellipse (default), or a polygon hugging the exact basin, "
-                        "proved by Poincare-Bendixson (circle law only)")
+                   help="the certified set: a Lyapunov ellipse (default), or a polygon proved by "
+                        "Poincare-Bendixson (the circle law's hugs the exact basin; the spiral leader's surrounds "
+                        "the circle r = kappa)")
     p.add_argument("--kappa", type=positive_real, default=None,
                    help=f"spiral law: kappa = r0(0), the evader's initial radius (default {DEFAULT_KAPPA:g}); the circle "
                         "law has none")
@@ -76,11 +80,8 @@ def run(args: argparse.Namespace) -> int:
         from ..certify.polygon import MAX_DEPTH as P_DEPTH
         from ..certify.polygon import certify_polygon
 
-        if spiral:
-            raise ValueError("`--method polygon` covers the circle law (k1 = 0) only: it follows the saddle's stable "
-                             "manifold, which the spiral leader has not under the paper's conditions; use "
-                             "`--method ellipse`.")
-        cert = certify_polygon(params, max_boxes=args.max_boxes or P_BOXES, max_depth=args.max_depth or P_DEPTH)
+        cert = certify_polygon(params, kappa=kappa, max_boxes=args.max_boxes or P_BOXES,
+                               max_depth=args.max_depth or P_DEPTH)
     else:
         cert = largest_certified_ellipse(params, kappa, max_boxes=args.max_boxes or MAX_BOXES,
                                          max_depth=args.max_depth or MAX_DEPTH)
@@ -127,16 +128,21 @@ def _print_human(out: dict, params, kappa, args) -> None:
     w = sys.stdout.write
     if out["method"] == "polygon":
         v = out["verdicts"]
-        w(f"herdkit certify --method polygon: {law_text(params)}\n")
+        k = "" if kappa is None else f", kappa = {kappa:g}"
+        w(f"herdkit certify --method polygon: {law_text(params)}{k}\n")
         w(f"  certified: {'yes' if out['certified'] else 'no'} ({out['vertices']} vertices, {out['edge_pieces']} edge "
-          f"pieces with n_out . f < 0; {out['boxes']} boxes: {v['regular']} with f != 0 and div f < 0, "
+          f"pieces with n_out . f < 0; {out['boxes']} boxes: {v['regular']} with f != 0 and "
+          f"{'div f' if out['dulac'].startswith('B = 1') else 'div(B f)'} < 0, "
           f"{v['equilibrium']} in the Krawczyk box, {v['outside']} outside; {out['undecided']} undecided; "
           f"{out['seconds']:.2f} s)\n")
         eq = out["equilibrium"]
         w(f"  equilibrium: (u, v) = ({eq['u']:.9g}, {eq['v']:.9g}), {eq['kind']} (Krawczyk)\n")
-        w(f"  polygon area: {out['polygon_area']:.6g}\n")
+        w(f"  polygon area: {out['polygon_area']:.6g}; Dulac function {out['dulac']}\n")
         if out["certified"]:
             w(f"  PI-ROA radius: {out['pi_roa_radius']:.6g}\n")
+        if out.get("contains_kappa_circle") is not None:
+            w(f"  every start on the circle r = kappa converges: "
+              f"{'proved' if out['contains_kappa_circle'] else 'not proved'}\n")
         if "certificate" in out:
             w(f"  wrote {out['certificate']}\n")
         return
@@ -152,5 +158,8 @@ def _print_human(out: dict, params, kappa, args) -> None:
     if out["certified"]:
         w(f"  area: {out['area']:.6g} (the sampled ellipse of this shape: {out['shape_area']:.6g})\n")
         w(f"  PI-ROA radius: {out['pi_roa_radius']:.6g}\n")
+    if out.get("contains_kappa_circle") is not None:
+        w(f"  every start on the circle r = kappa converges: "
+          f"{'proved' if out['contains_kappa_circle'] else 'not proved (the circle is not inside the ellipse)'}\n")
     if "certificate" in out:
         w(f"  wrote {out['certificate']}\n")
