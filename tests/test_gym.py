@@ -340,6 +340,7 @@ def one_sentence(exc):
     ({"reward": "sum"}, ValueError, "`reward`"),
     ({"substeps": 0}, ValueError, "`substeps`"),
     ({"model": "paper"}, TypeError, "`model`"),
+    ({"model": Model(repulsion=Repulsion(k_e=0.01)), "n_evaders": 5000}, ValueError, "`n_evaders`"),
     ({"render_mode": "human"}, ValueError, "`render_mode`"),
 ])
 @pytest.mark.filterwarnings("ignore:.*render_mode:UserWarning")

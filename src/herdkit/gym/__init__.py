@@ -28,6 +28,7 @@ from ._env import (
     MAX_DISPLACEMENT,
     MAX_EVADERS,
     MAX_PIECES,
+    MAX_REPULSIVE_EVADERS,
     OUTCOMES,
     REWARDS,
     SPEED_FACTOR,
@@ -56,6 +57,7 @@ __all__ = [
     "MAX_DISPLACEMENT",
     "MAX_PIECES",
     "MAX_EVADERS",
+    "MAX_REPULSIVE_EVADERS",
 ]
 
 ENV_ID = "herdkit/Herding-v0"

@@ -37,6 +37,7 @@ __all__ = [
     "MAX_DISPLACEMENT",
     "MAX_PIECES",
     "MAX_EVADERS",
+    "MAX_REPULSIVE_EVADERS",
 ]
 
 DEFAULT_N_EVADERS = 10
@@ -57,7 +58,9 @@ interacting evader) plus the pursuer's own travel; substeps are cut finer where 
 MAX_PIECES = 100_000
 """RK4 pieces one action may take before its step is given up (outcome ``"failed"``)."""
 MAX_EVADERS = 100_000
-"""Largest ``n_evaders`` (one step costs O(n) without repulsion, O(n²) with it)."""
+"""Largest ``n_evaders`` (one step costs O(n) without repulsion)."""
+MAX_REPULSIVE_EVADERS = 2000
+"""Largest ``n_evaders`` under evader–evader repulsion (exact pairwise sums: O(n²) per evaluation)."""
 
 REWARDS = ("farthest", "mean")
 """The reward's measure of the flock: the farthest evader's distance to the target, or the mean distance."""
@@ -130,6 +133,9 @@ class HerdingConfig:
                              f"for the pursuer's angle (at most 1e12); give fewer `max_steps` or a smaller `dt`.")
         if reward not in REWARDS:
             raise ValueError(f"`reward` must be one of {', '.join(map(repr, REWARDS))}, got {reward!r}.")
+        if model.repulsion is not None and n > MAX_REPULSIVE_EVADERS:
+            raise ValueError(f"`n_evaders` = {n} is more than {MAX_REPULSIVE_EVADERS} under repulsion (the environment "
+                             f"sums every pair, O(n^2) per evaluation); give fewer evaders.")
         kernels = kernels_for(model)
         from ..engine import _kernels as EK
         from ..engine.batch import engine_model
@@ -265,7 +271,8 @@ class HerdingEnv(gymnasium.Env):
         below and the baseline :class:`~herdkit.gym.SpiralPolicy`; its feedback and
         the law's own motion do not apply (the agent moves the pursuer).
     n_evaders : int
-        Evaders n (default 10), at most :data:`MAX_EVADERS`.
+        Evaders n (default 10), at most :data:`MAX_EVADERS` (:data:`MAX_REPULSIVE_EVADERS` under
+        repulsion).
     dt : float
         Time between actions (default 0.05).
     max_steps : int

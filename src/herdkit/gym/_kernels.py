@@ -3,7 +3,7 @@
 Between two actions the pursuer moves at the commanded constant velocity a,
 x_p(t + s) = x_p(t) + s a for 0 ≤ s ≤ dt, and every evader follows the model's law,
 
-    ẋ_i = (s(d_i) / d_i) (x_i − x_p) + Σ_j g(d_ij) (x_i − x_j),   d_i = |x_i − x_p|,
+    ẋ_i = (s(d_i) / d_i) (x_i − x_p) + Σ_j g(d_ij) (x_i − x_j),   d_i the distance of evader i to the pursuer,
 
 with s(d)/d the evader law's ``speed_factor`` (the engine's compiled
 :func:`herdkit.model._formulas.speed_over_distance`, or a custom law's instance) and
@@ -14,7 +14,7 @@ Scheme: the step dt is cut into ``substeps`` equal substeps, each integrated by 
 classical fourth-order Runge–Kutta method (RK4). A substep is split further into
 equal pieces where it would move an evader by more than ``eta`` times its distance
 to the pursuer (or, with repulsion, to its nearest interacting evader): the number
-of pieces is ⌈h (v_max + |a|) / (η d_min)⌉, taken from the velocities at the piece's
+of pieces is ⌈h (v_max + v_p) / (η d_min)⌉ (v_p the pursuer's speed), taken from the velocities at the piece's
 start. After each piece an evader nearer the pursuer than the collision distance
 ends the step (collided); so does a piece budget (``max_pieces``) spent, or a state
 that is no longer finite (failed).
