@@ -382,16 +382,18 @@ def test_simulations_decay_below_and_grow_above_the_critical_delay():
 
 # ------------------------------------------------------------------ stationary covariance
 
-def test_stationary_covariance_matches_a_long_noisy_run():
+@pytest.mark.parametrize("scheme", ["sra1", "weak2"])
+def test_stationary_covariance_matches_a_long_noisy_run(scheme):
     # circle law: each evader is autonomous, so n evaders are n independent OU-like paths about r_s2.
     sig, n, dt, t_final, burn = 0.01, 24, 0.02, 400.0, 50.0
     eq = hk.equilibria(CIRCLE)[0]
     Sigma = stationary_covariance(CIRCLE, noise=sig)
     # J's eigenvalues are −γ ± iω with γ ≈ 0.063, ω ≈ 2: weakly damped. Euler–Maruyama's |1 + λ dt|² =
     # 1 − 2γ dt + ω² dt² inflates the stationary variance by about 1/(1 − ω² dt/(2γ)) (2.7 at dt = 0.02), so SRA1
-    # (|1 + z + z²/2|² = 1 − 2γ dt + O(dt⁴)) is the scheme for this check.
+    # (|1 + z + z²/2|² = 1 − 2γ dt + O(dt⁴)) and weak2 (the same stability polynomial, three-point increments
+    # of the same variance) are the schemes for this check.
     tr = simulate_sde(CIRCLE, np.tile(eq.uv, (n, 1)), t_final, disturbance=Disturbance(noise=sig), dt=dt,
-                      scheme="sra1", seed=2, t_eval=np.arange(0.0, t_final + dt / 2, 0.5))
+                      scheme=scheme, seed=2, t_eval=np.arange(0.0, t_final + dt / 2, 0.5))
     uv = tr.positions("uv")[tr.t >= burn] - eq.uv
     per = np.stack([np.cov(uv[:, i].T) for i in range(n)])  # independent estimates, one per evader
     est, se = per.mean(axis=0), per.std(axis=0, ddof=1) / math.sqrt(n)

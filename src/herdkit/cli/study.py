@@ -59,8 +59,9 @@ def register(sub) -> None:
                    help=f"length of each run (default {DEFAULT_T_FINAL:g})")
     q.add_argument("--dt", type=real, default=DEFAULT_DT, metavar="DT", help=f"time step (default {DEFAULT_DT:g})")
     q.add_argument("--scheme", choices=SCHEMES, default=DEFAULT_SCHEME,
-                   help=f"integration scheme (default {DEFAULT_SCHEME}: Euler-Maruyama in the turning frame "
-                        f"inflates the radius of an evader turning with the frame by sqrt(1 + omega^2 dt^2) a step)")
+                   help=f"integration scheme (default {DEFAULT_SCHEME}; weak2, the weak order-2 scheme, gives the "
+                        f"same odds and times at about half the cost; Euler-Maruyama in the turning frame inflates "
+                        f"the radius of an evader turning with the frame by sqrt(1 + omega^2 dt^2) a step)")
     q.add_argument("--radius", type=real, default=None, metavar="A",
                    help="runs start uniform in the disc of this radius (default R/2)")
     q.add_argument("--no-shock", action="store_true", help="skip the baseline's minimal fatal shock")
