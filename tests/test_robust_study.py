@@ -241,6 +241,34 @@ def test_study_scale_is_refused_before_any_chunk(kwargs, needle, monkeypatch):
     assert needle in str(err.value)
 
 
+def test_study_work_bound_counts_runs_evaders_and_steps(monkeypatch):
+    # 3 runs × (2 + 2 evaders: the baseline and the one grid point, each a flock of 2) × 1/0.01 = 100 steps
+    # = 1200 evader-steps: a bound of 1200 plans the study, 1199 refuses it before any run.
+    import herdkit.engine
+    from herdkit.robust._study import study_job
+
+    job, _ = study_job(noise=0.05, flock_size=2, runs=3, t_final=1.0, dt=0.01, max_evader_steps=1200)
+    assert sum(it["stop"] - it["start"] for it in job.items) == 6
+
+    def no_run(*a, **k):
+        raise AssertionError("a run started")
+
+    monkeypatch.setattr(herdkit.engine, "simulate_noisy_flocks", no_run)
+    with pytest.raises(ValueError) as err:
+        robustness_study(noise=0.05, flock_size=2, runs=3, t_final=1.0, dt=0.01, max_evader_steps=1199, shock=False)
+    assert "would take 1.2e+03 evader-steps" in str(err.value) and "`max_evader_steps` = 1.2e+03" in str(err.value)
+
+
+def test_cli_work_bound_exit_2(capsys):
+    from herdkit.cli import main
+
+    argv = ["study", "robustness", "--runs", "3", "--flock-size", "2", "--t-final", "1", "--dt", "0.01",
+            "--noise", "0.05", "--max-evader-steps", "1199", "--no-progress"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("herdkit study: error:") and "raise `--max-evader-steps`" in err and "\n" not in err
+
+
 @pytest.mark.parametrize("extra,needle", [
     (["--runs", "1000000000000"], "`--runs` = 1000000000000"), (["--flock-size", "1e9"], "`--flock-size` = 1000000000"),
 ])

@@ -13,7 +13,7 @@ GRID_HELP = "a value, a comma list (0,0.05,0.1) or START:STOP:N (N points, linsp
 
 
 def register(sub) -> None:
-    from ..robust._study import DEFAULT_DT, DEFAULT_RUNS, DEFAULT_T_FINAL
+    from ..robust._study import DEFAULT_DT, DEFAULT_MAX_EVADER_STEPS, DEFAULT_RUNS, DEFAULT_T_FINAL
     from ..stochastic import DEFAULT_SCHEME, SCHEMES
     from ..sweep import EXECUTORS
 
@@ -70,6 +70,8 @@ def register(sub) -> None:
     s.add_argument("--workers", type=positive_int, default=None, metavar="N",
                    help="processes of --executor processes/dask, engine threads of serial (results do not change)")
     s.add_argument("--chunk-size", type=positive_int, default=None, metavar="M", help="runs per chunk (default min(runs, 50))")
+    s.add_argument("--max-evader-steps", type=positive_real, default=DEFAULT_MAX_EVADER_STEPS, metavar="W",
+                   help=f"work bound: runs x evaders x steps over all points (default {DEFAULT_MAX_EVADER_STEPS:.0e})")
     s.add_argument("--store", type=Path, default=None, metavar="DIR",
                    help="chunked result store (manifest.json + one .npz per finished chunk)")
     s.add_argument("--resume", action="store_true", help="continue --store: compute only the chunks it lacks")
@@ -97,7 +99,8 @@ def run(args: argparse.Namespace) -> int:
     grids = {name: getattr(args, name) for name in ("noise", "sensor_noise", "delay", "flock_size", "k", "omega", "R",
                                                     "k1", "p", "length", "v_max", "speed_limit")}
     options = dict(runs=args.runs, seed=args.seed, epsilon=args.epsilon, t_final=args.t_final, dt=args.dt,
-                   scheme=args.scheme, sensor_period=args.sensor_period, radius=args.radius, chunk_size=args.chunk_size)
+                   scheme=args.scheme, sensor_period=args.sensor_period, radius=args.radius, chunk_size=args.chunk_size,
+                   max_evader_steps=args.max_evader_steps)
     job, _ = study_job(base, **grids, **options)  # every check before any work, store or cluster
     if args.out is not None:
         check_report_folder(args.out, argument="--out")

@@ -63,6 +63,9 @@ DEFAULT_CHUNK = 50
 RESULT_COLUMNS = ("runs", "herded", "chi", "chi_low", "chi_high", "median_time", "median_low", "median_high",
                   "collided", "escaped", "epsilon")
 MAX_POINTS = 100_000
+DEFAULT_MAX_EVADER_STEPS = 10**13
+"""Work bound of a study (``max_evader_steps``): runs × evaders × steps summed over its grid points. The engine
+takes about 10–30 ns a core per evader-step, so 10¹³ is some 1–4 days of one core."""
 
 
 def default_epsilon(params: HerdingParams | Model) -> float:
@@ -233,6 +236,7 @@ def study_job(
     sensor_period: float | None = None,
     radius: float | None = None,
     chunk_size: int | None = None,
+    max_evader_steps: float = DEFAULT_MAX_EVADER_STEPS,
 ) -> tuple[ChunkJob, dict]:
     """Validate the study and cut it into chunks (groups of runs of one grid point); the job and the grid."""
     runs = integer("runs", runs, minimum=1)
@@ -274,6 +278,14 @@ def study_job(
         epsilons.append(float(default_epsilon(model) if epsilon is None else epsilon))
         sizes.append(int(pt[3]))
     _check_scale(runs, chunk_size, len(sizes), max(sizes))
+    max_evader_steps = positive("max_evader_steps", max_evader_steps)
+    steps = positive("t_final", t_final) / positive("dt", dt)
+    work = float(runs) * float(sum(sizes)) * steps
+    if not work <= max_evader_steps:
+        raise ValueError(f"the study would take {work:.3g} evader-steps (`runs` = {runs} × the evaders of "
+                         f"{len(sizes)} grid point(s) × {steps:.3g} steps), more than `max_evader_steps` = "
+                         f"{max_evader_steps:.3g}; give fewer runs, points or evaders, a larger `dt`, or raise "
+                         f"`max_evader_steps`.")
     # the engine's own checks (the step, the scheme, the model, each disturbance) on one lone evader, before any chunk
     from ..engine import simulate_noisy_flocks
 
@@ -327,6 +339,7 @@ def robustness_study(
     confidence: float = 0.95,
     shock: bool = True,
     chunk_size: int | None = None,
+    max_evader_steps: float = DEFAULT_MAX_EVADER_STEPS,
     executor: Any = "serial",
     store=None,
     resume: bool = False,
@@ -370,6 +383,10 @@ def robustness_study(
         at the median κ of its runs) into ``info["fatal_shock"]``.
     chunk_size : int, optional
         Runs per chunk (default min(runs, 50)); a chunk holds runs of one grid point.
+    max_evader_steps : float
+        The study's work bound: runs × evaders × t_final/dt summed over the grid points (the
+        baseline included) above it is refused before any work (default
+        :data:`DEFAULT_MAX_EVADER_STEPS`, 10¹³).
     executor, store, resume, retries, progress
         As for :func:`herdkit.sweep.parameter_sweep` (``store``: a resumable chunk store).
     workers : int, optional
@@ -394,7 +411,8 @@ def robustness_study(
     job, extra = study_job(params, noise=noise, sensor_noise=sensor_noise, delay=delay, flock_size=flock_size, k=k,
                            omega=omega, R=R, k1=k1, p=p, length=length, v_max=v_max, speed_limit=speed_limit,
                            runs=runs, seed=seed, epsilon=epsilon, t_final=t_final, dt=dt, scheme=scheme,
-                           sensor_period=sensor_period, radius=radius, chunk_size=chunk_size)
+                           sensor_period=sensor_period, radius=radius, chunk_size=chunk_size,
+                           max_evader_steps=max_evader_steps)
     t_final = job.context["opts"]["t_final"]
     T = t_final if T is None else positive("T", T)
     from ..sweep import Executor, make_executor
