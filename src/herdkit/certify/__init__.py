@@ -6,8 +6,10 @@
   and classified (stable, saddle) from the Jacobian's enclosure;
 * :mod:`.ellipse` — Lyapunov ellipses proved inside the basin by branch and bound over
   boxes, and the largest such ellipse of a given shape;
-* :mod:`.polygon` — polygons hugging the exact basin of the circle law, proved positively
-  invariant, with one equilibrium and no cycle (Poincaré–Bendixson, Bendixson–Dulac);
+* :mod:`.polygon` — polygons hugging the exact basin of the circle law, or trapping the spiral
+  leader around the circle r = κ, proved positively invariant, with one equilibrium and no
+  cycle (Poincaré–Bendixson, Bendixson–Dulac);
+* :mod:`.follower` — a follower once the leader has settled, as a lone evader of the circle law at R*;
 * :mod:`.certificate` — certificates as JSON files of exact numbers, re-verified from the
   file alone.
 """
@@ -15,7 +17,8 @@
 from .certificate import CheckResult, check_certificate, read_certificate, write_certificate
 from .ellipse import EllipseCertificate, certify_ellipse, disc_radius, largest_certified_ellipse
 from .equilibrium import EquilibriumEnclosure, enclose_equilibrium, equilibrium_enclosures, krawczyk
-from .polygon import PolygonCertificate, basin_polygon, certify_polygon
+from .follower import follower_model
+from .polygon import PolygonCertificate, basin_polygon, certify_polygon, spiral_polygon
 
 __all__ = [
     "EquilibriumEnclosure",
@@ -29,6 +32,8 @@ __all__ = [
     "PolygonCertificate",
     "certify_polygon",
     "basin_polygon",
+    "spiral_polygon",
+    "follower_model",
     "CheckResult",
     "check_certificate",
     "read_certificate",

@@ -38,6 +38,9 @@ def register(sub) -> None:
                    help="the certified set: a Lyapunov ellipse (default), or a polygon proved by "
                         "Poincare-Bendixson (the circle law's hugs the exact basin; the spiral leader's surrounds "
                         "the circle r = kappa)")
+    p.add_argument("--case", choices=("leader", "follower"), default="leader",
+                   help="leader: the lone evader's own field (default); follower (spiral law): a follower once the "
+                        "leader has settled at its equilibrium, i.e. the circle law with the pursuer's radius R* there")
     p.add_argument("--kappa", type=positive_real, default=None,
                    help=f"spiral law: kappa = r0(0), the evader's initial radius (default {DEFAULT_KAPPA:g}); the circle "
                         "law has none")
@@ -73,8 +76,19 @@ def run(args: argparse.Namespace) -> int:
     if not spiral and args.kappa is not None:
         raise ValueError("`--kappa` only applies to the spiral law (k1 > 0); the circle law has no kappa.")
     kappa = (DEFAULT_KAPPA if args.kappa is None else args.kappa) if spiral else None
+    if args.case == "follower" and not spiral:
+        raise ValueError("`--case follower` needs the spiral law (`--k1` > 0): under the circle law every evader is a "
+                         "lone evader already.")
     if args.out is not None:
         check_writable(args.out, argument="--out", suffixes=(".json",))
+    follower = None
+    if args.case == "follower":
+        from ..certify.follower import follower_model
+
+        model, lead = follower_model(params, kappa)
+        follower = {"kappa": kappa, "leader_equilibrium": {"u": lead.u, "v": lead.v, "r": lead.r},
+                    "pursuer_radius_star": model.R}
+        params, kappa, spiral = model, None, False
     if args.method == "polygon":
         from ..certify.polygon import MAX_BOXES as P_BOXES
         from ..certify.polygon import MAX_DEPTH as P_DEPTH
@@ -86,6 +100,9 @@ def run(args: argparse.Namespace) -> int:
         cert = largest_certified_ellipse(params, kappa, max_boxes=args.max_boxes or MAX_BOXES,
                                          max_depth=args.max_depth or MAX_DEPTH)
     out = _finite(cert.summary())
+    out["case"] = args.case if follower is not None or spiral else "circle"
+    if follower is not None:
+        out["follower"] = follower
     if args.out is not None and cert.certified:
         cert.write(args.out)
         out["certificate"] = str(args.out)
@@ -103,7 +120,8 @@ def run(args: argparse.Namespace) -> int:
 def _check(args: argparse.Namespace) -> int:
     from ..certify.certificate import check_certificate, read_certificate
 
-    clash = [o for o in (*_MODEL_OPTIONS, "--model", "--kappa", "--out", "--max-boxes", "--max-depth") if given(args, o)]
+    clash = [o for o in (*_MODEL_OPTIONS, "--model", "--kappa", "--case", "--out", "--max-boxes", "--max-depth")
+             if given(args, o)]
     if clash:
         raise ValueError(f"`--check` re-verifies the file alone (its model, set and boxes); drop `{clash[0]}`.")
     data = read_certificate(args.check, argument="--check")
@@ -126,6 +144,10 @@ def _print_human(out: dict, params, kappa, args) -> None:
     from ..model import law_text
 
     w = sys.stdout.write
+    if out.get("follower"):
+        fo = out["follower"]
+        w(f"herdkit certify --case follower: a follower once the leader (kappa = {fo['kappa']:g}) has settled at "
+          f"r* = {fo['leader_equilibrium']['r']:.9g}: the circle law with R* = {fo['pursuer_radius_star']:.17g}\n")
     if out["method"] == "polygon":
         v = out["verdicts"]
         k = "" if kappa is None else f", kappa = {kappa:g}"
