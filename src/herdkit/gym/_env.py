@@ -378,6 +378,11 @@ class HerdingEnv(gymnasium.Env):
         return self._p.copy()
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        """Start an episode: a random flock (seeded by ``seed``) or ``options["evaders"]``, the pursuer at (R, 0).
+
+        Returns the first observation and an info dict (``outcome``, ``farthest``,
+        ``mean_radius``, ``time``, ``kappa``).
+        """
         super().reset(seed=seed)
         c = self.config
         flock = _options_flock(c, options)
@@ -397,6 +402,11 @@ class HerdingEnv(gymnasium.Env):
         return self._obs.copy(), info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """Move the pursuer at velocity ``action`` for ``dt`` and the evaders with it.
+
+        Returns (observation, reward, terminated, truncated, info) as described in the
+        class's notes; ``info["outcome"]`` says why an episode ended.
+        """
         if self._done:
             raise gymnasium.error.ResetNeeded("the episode has ended; call `reset` before `step`.")
         c = self.config

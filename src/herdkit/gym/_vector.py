@@ -126,6 +126,10 @@ class HerdingVectorEnv(VectorEnv):
         c.kernels.write_observation(self._y[i], self._p[i], self._a[i], self._obs[i])
 
     def reset(self, *, seed: int | list | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        """Start every environment's episode (environment i seeded with ``seed`` + i, or ``seed[i]``).
+
+        Returns the observations, shape (num_envs, 2n + 4), and the infos.
+        """
         N = self.num_envs
         if seed is None:
             seeds = [None] * N
@@ -185,6 +189,10 @@ class HerdingVectorEnv(VectorEnv):
         return a
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        """Step every environment with its row of ``actions`` (num_envs, 2), resetting those that ended last step.
+
+        Returns (observations, rewards, terminations, truncations, infos).
+        """
         if not self._started:
             from gymnasium.error import ResetNeeded
 
