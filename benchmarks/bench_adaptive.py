@@ -44,17 +44,36 @@ def _adaptive_line(info: dict, wall: float) -> str:
             f"{info['unresolved']} unresolved")
 
 
+def _cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
 def _one(n: int, workers, store) -> None:
-    """Child process: one adaptive map; prints one JSON line."""
+    """Child process: one adaptive map; prints one JSON line (wall and CPU seconds, inside the engine and in all)."""
+    from herdkit.roa import adaptive as A
+
     hk.basin(P, "follower", grid=4, **KW)  # compile / load the cache outside the timing
-    t0 = time.perf_counter()
+    spent = {"wall": 0.0, "cpu": 0.0}
+    real = A.label_points
+
+    def timed(*a, **k):  # the engine's share: integration runs on every thread, the rest on one
+        w, c = time.perf_counter(), _cpu()
+        out = real(*a, **k)
+        spent["wall"] += time.perf_counter() - w
+        spent["cpu"] += _cpu() - c
+        return out
+
+    A.label_points = timed
+    t0, c0 = time.perf_counter(), _cpu()
     kw = dict(store=os.path.join(store, f"w1_{n}.zarr")) if store else {}
     res = hk.adaptive_basin(P, "follower", grid=n, workers=workers, **KW, **kw)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, _cpu() - c0
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # kilobytes on Linux
     info = {k: v for k, v in res.info.items() if isinstance(v, (int, float, str, bool, type(None)))}
-    print(json.dumps({"wall": wall, "rss": rss, "fraction": res.fraction, "info": info,
-                      "trajectories": int(res.integrated.sum()), "load": os.getloadavg()[0]}))
+    print(json.dumps({"wall": wall, "cpu": cpu, "engine_wall": spent["wall"], "engine_cpu": spent["cpu"], "rss": rss,
+                      "fraction": res.fraction, "info": info, "trajectories": int(res.integrated.sum()),
+                      "load": os.getloadavg()[0]}))
 
 
 def main() -> None:
@@ -99,6 +118,12 @@ def main() -> None:
               f"basin fraction {r['fraction']:.6f}; peak RSS {r['rss'] / 1024**3:.2f} GiB "
               f"({r['rss'] / (m * m):.1f} bytes per cell); load average at the end {r['load']:.2f}")
         print(f"W1 {m}^2: brute force estimated from the {n}^2 rate {brute:.0f} s, ratio {brute / r['wall']:.0f}x")
+        # on a shared machine: the CPU seconds say what a quiet one would take (the engine on every core,
+        # the refinement's array work on one)
+        cores = os.cpu_count() or 1
+        rest = r["cpu"] - r["engine_cpu"]
+        print(f"W1 {m}^2: CPU {r['cpu']:.1f} s ({r['engine_cpu']:.1f} s in the engine, {r['engine_wall']:.1f} s of its "
+              f"wall), so on {cores} quiet cores about {r['engine_cpu'] / cores + rest:.0f} s")
         if m in TARGETS:
             t = TARGETS[m]
             print(f"target W1 at {m}^2 adaptive in <= {t:g} s: {'MET' if r['wall'] <= t else 'NOT MET'} "

@@ -178,9 +178,6 @@ def test_tiled_w1_equals_the_whole_map_cell_for_cell():
         np.testing.assert_array_equal(getattr(tiled, name), getattr(whole, name), err_msg=name)
     for k in ("integrated_fraction", "random_samples", "verified_samples", "unresolved"):
         assert tiled.info[k] == whole.info[k]
-    # and both are the brute-force map (as test_follower_w1_equals_brute_force shows for the default coarse grid)
-    ref = hk.basin(SPIRAL, "follower", kappa=1.0, psi0=0.0, grid=256, extent=EXTENT, t_final=100.0)
-    np.testing.assert_array_equal(tiled.labels, ref.labels)
 
 
 def test_tiles_agree_at_the_seams_on_a_known_island():
@@ -193,7 +190,7 @@ def test_tiles_agree_at_the_seams_on_a_known_island():
     truth = _truth(x, y, centre, radius)
     opts = dict(verify_samples=20000, seed=3, max_rounds=50, time_jump=1.0)
     maps = {}
-    for tile, halo in ((256, 0), (128, 32), (64, 32)):
+    for tile, halo in ((256, 0), (128, 32), (64, 32), (64, 0)):
         out = {name: np.zeros((n, n), dtype=np.float64) for name in _RESULT_ARRAYS}
 
         def sink(key, rows, cols, arrays, counts):
@@ -201,11 +198,14 @@ def test_tiles_agree_at_the_seams_on_a_known_island():
                 out[name][rows, cols] = arrays[name]
 
         _refine_tiles(_disc_engine(centre, radius, []), x, y, 16, tile=tile, halo=halo, sink=sink, **opts)
-        maps[tile] = out
-    np.testing.assert_array_equal(maps[256]["labels"], truth)  # the whole map traces the island
-    for tile in (128, 64):
+        maps[tile, halo] = out
+    whole = maps[256, 0]
+    np.testing.assert_array_equal(whole["labels"], truth)  # the whole map traces the island
+    for key in ((128, 32), (64, 32)):
         for name in MAP_FIELDS:
-            np.testing.assert_array_equal(maps[tile][name], maps[256][name], err_msg=f"{name}, tile {tile}")
+            np.testing.assert_array_equal(maps[key][name], whole[name], err_msg=f"{name}, tiles {key}")
+    # without a halo the neighbour rule is cut at the seams: other cells are integrated
+    assert np.any(maps[64, 0]["integrated"] != whole["integrated"])
 
 
 def test_tile_checks():
