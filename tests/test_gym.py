@@ -251,13 +251,16 @@ def test_the_spiral_law_herds_the_papers_example_and_standing_still_does_not():
         assert info["outcome"] == "time_limit", seed
 
 
-def test_the_baseline_puts_the_pursuer_on_the_papers_spiral_at_every_step():
+@pytest.mark.parametrize("feedback", ["farthest", "initial-farthest"])
+def test_the_baseline_puts_the_pursuer_on_the_papers_spiral_at_every_step(feedback):
     env = hg.HerdingEnv(n_evaders=4)
-    policy = hg.spiral_policy(env)
+    policy = hg.spiral_policy(env, feedback=feedback)
     obs, info = env.reset(seed=1)
     kappa = info["kappa"]
+    leader = int(np.argmax(np.hypot(obs[0:8:2], obs[1:8:2])))
     for step in range(1, 30):
-        r0 = np.max(np.hypot(obs[0:8:2], obs[1:8:2]))  # the farthest evader now
+        radii = np.hypot(obs[0:8:2], obs[1:8:2])
+        r0 = radii.max() if feedback == "farthest" else radii[leader]  # the farthest now, or the paper's evader 0
         obs, *_ = env.step(policy(obs))
         # paper eq. (3) with R = 2, k1 = 1, omega = 2 at t = step dt, r0 sampled at the step's start
         rp = 2.0 * math.exp(1.0 * (r0 - kappa))
@@ -299,6 +302,23 @@ def test_the_native_vector_env_equals_gymnasiums_sync_vector_env():
         assert list(i1["outcome"]) == list(i2["outcome"])
         ends += int(np.sum(te1 | tr1))
     assert ends >= 10  # autoresets were exercised
+
+
+def test_gymnasiums_async_vector_env_runs_the_same_episodes():
+    kw = dict(n_evaders=3, max_steps=40)
+    native = gymnasium.make_vec(ID, num_envs=2, vectorization_mode="vector_entry_point", **kw)
+    asynchronous = gymnasium.make_vec(ID, num_envs=2, vectorization_mode="async", **kw)
+    try:
+        p1, p2 = hg.SpiralPolicy(native), hg.SpiralPolicy(asynchronous)  # the policy reads kappa and time across processes
+        o1, _ = native.reset(seed=5)
+        o2, _ = asynchronous.reset(seed=5)
+        for _ in range(100):
+            o1, r1, *_ = native.step(p1(o1))
+            o2, r2, *_ = asynchronous.step(p2(o2))
+            np.testing.assert_array_equal(o1, o2)
+            np.testing.assert_array_equal(r1, r2)
+    finally:
+        asynchronous.close()
 
 
 def test_vector_reset_takes_seed_lists_and_flocks():

@@ -155,6 +155,12 @@ class HerdingConfig:
         return cls(model, n, dt, max_steps, max_speed, spawn, tol, delta, penalty, esc, reward, substeps,
                    kernels, record, cfg, icfg)
 
+    def __reduce__(self) -> tuple:
+        # rebuilt from its options where it is unpickled (the compiled kernels module does not pickle)
+        return (HerdingConfig.build, (self.model, self.n_evaders, self.dt, self.max_steps, self.max_speed,
+                                      self.spawn_radius, self.tolerance, self.collision_distance,
+                                      self.collision_penalty, self.escape_radius, self.reward, self.substeps))
+
     @property
     def observation_size(self) -> int:
         """2n + 4: the evaders' positions, the pursuer's position and velocity."""
