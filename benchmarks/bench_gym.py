@@ -2,7 +2,7 @@
 
     NUMBA_NUM_THREADS=1 python benchmarks/bench_gym.py [--seconds 2] [--num-envs 64]
 
-Measured, each the best of three runs of about ``--seconds``, with a fixed sequence of
+Measured, each the best of three rounds of about ``--seconds`` (the cases in turn within a round), with a fixed sequence of
 random actions uniform in the action box (the paper's example, dt = 0.05, 4 RK4
 substeps, episodes reset when they end):
 
@@ -63,13 +63,15 @@ def numpy_step(x, p, a, dt, substeps, k=1.0, eta=0.1):
     return x, p + dt * a
 
 
-def rate(run, seconds):
-    """Best steps per second of three runs of ``run(budget)`` (which returns the steps it took)."""
-    best = 0.0
-    for _ in range(3):
-        t0 = time.perf_counter()
-        steps = run(seconds)
-        best = max(best, steps / (time.perf_counter() - t0))
+def rates(runs, seconds, rounds=3):
+    """Best steps per second of each ``run(budget)`` (which returns the steps it took) over ``rounds`` rounds, the
+    runs taken in turn within a round (so that a burst of load on the shared machine hits them alike)."""
+    best = [0.0] * len(runs)
+    for _ in range(rounds):
+        for i, run in enumerate(runs):
+            t0 = time.perf_counter()
+            steps = run(seconds)
+            best[i] = max(best[i], steps / (time.perf_counter() - t0))
     return best
 
 
@@ -144,12 +146,12 @@ def main() -> None:
 
     print(f"herdkit/Herding-v0, {N_EVADERS} evaders, dt = {env.config.dt:g}, {env.config.substeps} RK4 substeps, "
           f"Numba threads: {numba.get_num_threads()}, load: {os.getloadavg()[0]:.2f}")
-    base = rate(numpy_run(env, actions), args.seconds)
-    rows = [("NumPy baseline (typed out, single env)", base),
-            ("HerdingEnv (bare)", rate(single_run(env, actions), args.seconds)),
-            ("gymnasium.make (wrapped)", rate(single_run(wrapped, actions), args.seconds)),
-            (f"make_vec vector_entry_point, {args.num_envs} envs", rate(vector_run(native, batch), args.seconds)),
-            (f"make_vec sync, {args.num_envs} envs", rate(vector_run(sync, batch), args.seconds))]
+    names = ["NumPy baseline (typed out, single env)", "HerdingEnv (bare)", "gymnasium.make (wrapped)",
+             f"make_vec vector_entry_point, {args.num_envs} envs", f"make_vec sync, {args.num_envs} envs"]
+    runs = [numpy_run(env, actions), single_run(env, actions), single_run(wrapped, actions),
+            vector_run(native, batch), vector_run(sync, batch)]
+    rows = list(zip(names, rates(runs, args.seconds)))
+    base = rows[0][1]
     print(f"{'':48s} {'steps/s':>12s} {'/ 1e4 target':>13s} {'/ NumPy':>9s}")
     for name, r in rows:
         print(f"{name:48s} {r:12.4g} {r / TARGET:13.2f} {r / base:9.1f}")
