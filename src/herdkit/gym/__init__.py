@@ -18,7 +18,13 @@ Multiple Evaders with a Single Herder" (Singh & Chakraborty, arXiv 2505.10048).
 
 from __future__ import annotations
 
-import gymnasium
+try:
+    import gymnasium
+except ModuleNotFoundError as exc:  # an optional dependency (the extra "gym")
+    if exc.name != "gymnasium":
+        raise
+    raise ModuleNotFoundError("herdkit.gym needs Gymnasium; install it with pip install \"herdkit[gym]\" (or "
+                              "pip install gymnasium).", name="gymnasium") from None
 
 from ._env import (
     DEFAULT_DT,

@@ -421,7 +421,8 @@ class HerdingEnv(gymnasium.Env):
         res = self._res
         K.step_one(self._y, self._p, self._a, c.record, c.cfg, c.icfg, self._w, res, self._obs)
         self._steps += 1
-        self.time = (self._steps - 1) * c.dt + res[K.R_ELAPSED]
+        elapsed = res[K.R_ELAPSED]
+        self.time = self._steps * c.dt if elapsed == c.dt else (self._steps - 1) * c.dt + elapsed
         status = int(res[K.R_STATUS])
         measure = float(res[self._measure_index])
         reward = self._measure - measure

@@ -211,7 +211,9 @@ class HerdingVectorEnv(VectorEnv):
         measure = res[:, self._measure_index].copy()
         rewards = np.where(active, self._measure - measure, 0.0)
         self._measure = np.where(active, measure, self._measure)
-        self.time = np.where(active, (self._steps - 1) * c.dt + res[:, K.R_ELAPSED], self.time)
+        elapsed = res[:, K.R_ELAPSED]
+        now = np.where(elapsed == c.dt, self._steps * c.dt, (self._steps - 1) * c.dt + elapsed)
+        self.time = np.where(active, now, self.time)
         codes = c.outcome_codes(res[:, K.R_STATUS], res[:, K.R_FARTHEST], self._p, self._steps)
         codes[restart] = 0  # "running"
         outcomes = _OUTCOMES[codes]
