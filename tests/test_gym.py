@@ -10,6 +10,8 @@ k = 1, omega = 2, R = 2, k1 = 1.
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 import warnings
 
 import gymnasium
@@ -419,3 +421,11 @@ def test_actions_and_observations_that_do_not_fit_are_refused():
     with pytest.raises(ValueError) as exc:
         hg.HerdingVectorEnv(0)
     assert "`num_envs`" in one_sentence(exc)
+
+
+def test_without_gymnasium_the_import_says_how_to_install_it():
+    code = ("import sys; sys.modules['gymnasium'] = None\n"
+            "try:\n    import herdkit.gym\nexcept ModuleNotFoundError as exc:\n    print(exc)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == (
+        'herdkit.gym needs Gymnasium; install it with pip install "herdkit[gym]" (or pip install gymnasium).')
