@@ -273,6 +273,58 @@ def test_served_page_answers_over_http_renders_in_chromium_and_ctrl_c_stops_it(t
     assert "Traceback" not in err and "ERROR" not in err, err
 
 
+def test_a_served_session_recomputes_when_a_slider_is_released():
+    """A real Bokeh server session: the client releases the ω slider, the session's Explorer recomputes."""
+    import asyncio
+    import threading
+
+    import panel as pn
+    import panel.models  # noqa: F401 - Panel's Bokeh models, so the client can read the page's document
+    from bokeh.client import pull_session
+    from bokeh.models import Slider
+
+    from herdkit.explore._serve import session_factory
+
+    apps, servers = [], []
+    port = _free_port()
+
+    def run():
+        asyncio.set_event_loop(asyncio.new_event_loop())
+        server = pn.serve({"/": session_factory(Settings(grid=16, t_final=10.0, evaders=2), on_session=apps.append)},
+                          port=port, address="127.0.0.1", websocket_origin=[f"127.0.0.1:{port}"], show=False,
+                          start=False, verbose=False)
+        servers.append(server)
+        server.start()
+        server.io_loop.start()
+
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    try:
+        deadline = time.monotonic() + 30
+        while not servers and time.monotonic() < deadline:
+            time.sleep(0.05)
+        client = pull_session(url=f"http://127.0.0.1:{port}/")
+        (app,) = apps
+        assert rounds_to(app.equilibrium_rows[0]["r"], "0.4458")  # omega = 2 (the paper's Fig 5)
+        omega = next(m for m in client.document.select({"type": Slider}) if m.title.startswith("ω"))
+        # what BokehJS sends when the slider is released (the session's sliders are throttled)
+        omega._property_values["value_throttled"] = 5.0
+        omega.trigger("value_throttled", 2.0, 5.0)
+        deadline = time.monotonic() + 30
+        while app.settings.omega != 5.0 and time.monotonic() < deadline:
+            client.request_server_info()  # runs the client's loop, which sends the change
+            time.sleep(0.1)
+        assert app.settings.omega == 5.0 and app.errors == {}
+        assert rounds_to(app.equilibrium_rows[0]["r"], "0.2434")  # omega = 5: the paper's Fig 6
+        client.close()
+    finally:
+        if servers:
+            loop = servers[0].io_loop
+            loop.add_callback(servers[0].stop)
+            loop.add_callback(loop.stop)
+        thread.join(timeout=10)
+
+
 def test_settings_validation_names_the_setting():
     with pytest.raises(ValueError, match="`grid` must be at most 128"):
         Settings(grid=129)

@@ -8,7 +8,7 @@ from typing import Callable
 
 from ._compute import Settings
 
-__all__ = ["serve", "DEFAULT_PORT", "check_port", "PortInUse"]
+__all__ = ["serve", "DEFAULT_PORT", "check_port", "PortInUse", "session_factory"]
 
 DEFAULT_PORT = 5006
 """The port ``herdkit explore`` serves on unless given ``--port`` (Bokeh's usual one)."""
@@ -27,6 +27,27 @@ def check_port(port) -> int:
     return integer("port", port, minimum=1, maximum=65535, what=" (a TCP port)")
 
 
+def session_factory(settings: Settings | None = None, *, basin: bool = True,
+                    on_session: Callable[[object], None] | None = None) -> Callable[[], object]:
+    """What the server calls for each new browser session: a fresh :class:`~herdkit.explore.Explorer` at
+    ``settings`` (its sliders throttled: they report their value when released), its page returned.
+    ``on_session`` is called with each Explorer made."""
+    start_settings = Settings() if settings is None else settings
+
+    def session():
+        import panel as pn
+
+        from ._app import Explorer
+
+        pn.config.throttled = True  # sliders report their value when released, not while dragged
+        app = Explorer(start_settings, basin=basin)
+        if on_session is not None:
+            on_session(app)
+        return app.layout
+
+    return session
+
+
 def serve(settings: Settings | None = None, *, port: int = DEFAULT_PORT, show: bool = True, basin: bool = True,
           on_ready: Callable[[str], None] | None = None) -> None:
     """Serve the app at http://127.0.0.1:port/ until Ctrl-C (SIGINT) or SIGTERM stops the server.
@@ -40,18 +61,13 @@ def serve(settings: Settings | None = None, *, port: int = DEFAULT_PORT, show: b
 
     import panel as pn
 
-    from ._app import TITLE, Explorer
+    from ._app import TITLE
 
     port = check_port(port)
-    start_settings = Settings() if settings is None else settings
-
-    def session():
-        pn.config.throttled = True  # sliders report their value when released, not while dragged
-        return Explorer(start_settings, basin=basin).layout
-
     try:
-        server = pn.serve({"/": session}, port=port, address=ADDRESS, websocket_origin=[f"{ADDRESS}:{port}",
-                          f"localhost:{port}"], show=False, start=False, title=TITLE, verbose=False)
+        server = pn.serve({"/": session_factory(settings, basin=basin)}, port=port, address=ADDRESS,
+                          websocket_origin=[f"{ADDRESS}:{port}", f"localhost:{port}"], show=False, start=False,
+                          title=TITLE, verbose=False)
     except OSError as exc:
         if exc.errno == errno.EADDRINUSE:
             raise PortInUse(f"port {port} on {ADDRESS} is in use; pick another with `port`.") from None
@@ -66,8 +82,11 @@ def serve(settings: Settings | None = None, *, port: int = DEFAULT_PORT, show: b
         server.io_loop.asyncio_loop.call_soon_threadsafe(server.io_loop.stop)
 
     previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
-    for sig in previous:
-        signal.signal(sig, stop)
+    try:
+        for sig in previous:
+            signal.signal(sig, stop)
+    except ValueError:  # not the main thread: whoever started the thread stops the server
+        previous = {}
     try:
         server.start()
         if show:
