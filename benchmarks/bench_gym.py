@@ -15,7 +15,8 @@ substeps, episodes reset when they end):
   the pursuer), vectorised over the evaders.
 
 Each rate is printed with its ratio to the target of 1e4 steps per second and to the
-NumPy baseline.
+NumPy baseline. ``--baselines`` prints instead the outcomes of the spiral-law baseline (both
+feedbacks) and of standing still on the default environment, seeds 0-99.
 """
 
 from __future__ import annotations
@@ -119,11 +120,43 @@ def numpy_run(env, actions):
     return run
 
 
+def baselines(seeds=range(100)) -> None:
+    """The outcomes of the spiral law (both feedbacks) and of standing still on the default environment."""
+    from collections import Counter
+
+    env = gymnasium.make(hg.ENV_ID)
+    policies = [("spiral law, farthest feedback", hg.SpiralPolicy(env)),
+                ("spiral law, the paper's leader feedback", hg.SpiralPolicy(env, feedback="initial-farthest")),
+                ("standing still (ZeroPolicy)", hg.ZeroPolicy(env))]
+    print(f"default herdkit/Herding-v0, seeds {seeds[0]}-{seeds[-1]}")
+    for name, policy in policies:
+        outcomes, returns, times = Counter(), [], []
+        for seed in seeds:
+            obs, _ = env.reset(seed=seed)
+            total = 0.0
+            while True:
+                obs, reward, terminated, truncated, info = env.step(policy(obs))
+                total += reward
+                if terminated or truncated:
+                    break
+            outcomes[info["outcome"]] += 1
+            returns.append(total)
+            if info["outcome"] == "herded":
+                times.append(info["time"])
+        herded = (f", herded by t = {max(times):.3g} (median {np.median(times):.3g})" if times else "")
+        print(f"{name:42s} {dict(outcomes)}{herded}, mean return {np.mean(returns):.3f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=2.0)
     ap.add_argument("--num-envs", type=int, default=64)
+    ap.add_argument("--baselines", action="store_true",
+                    help="print the baselines' outcomes on seeds 0-99 instead of timing")
     args = ap.parse_args()
+    if args.baselines:
+        baselines()
+        return
     import numba
 
     env = hg.HerdingEnv(n_evaders=N_EVADERS)
