@@ -10,6 +10,7 @@
   leader around the circle r = κ, proved positively invariant, with one equilibrium and no
   cycle (Poincaré–Bendixson, Bendixson–Dulac);
 * :mod:`.follower` — a follower once the leader has settled, as a lone evader of the circle law at R*;
+* :mod:`.plot` — the certified set drawn on matplotlib axes;
 * :mod:`.certificate` — certificates as JSON files of exact numbers, re-verified from the
   file alone.
 """
@@ -18,6 +19,7 @@ from .certificate import CheckResult, check_certificate, read_certificate, write
 from .ellipse import EllipseCertificate, certify_ellipse, disc_radius, largest_certified_ellipse
 from .equilibrium import EquilibriumEnclosure, enclose_equilibrium, equilibrium_enclosures, krawczyk
 from .follower import follower_model
+from .plot import certificate_outline, plot_certificate
 from .polygon import PolygonCertificate, basin_polygon, certify_polygon, spiral_polygon
 
 __all__ = [
@@ -34,6 +36,8 @@ __all__ = [
     "basin_polygon",
     "spiral_polygon",
     "follower_model",
+    "plot_certificate",
+    "certificate_outline",
     "CheckResult",
     "check_certificate",
     "read_certificate",
