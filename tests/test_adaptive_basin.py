@@ -100,7 +100,8 @@ def test_island_cut_short_by_the_round_bound_is_unresolved_and_undecided():
     n = 256
     x, y = cell_centres(EXTENT, n)
     centre, radius = (1.25, -1.25), 0.15  # strictly inside a coarse block (stride 32): only the sample sees it
-    out = _refine(_disc_engine(centre, radius, []), x, y, 8, verify_samples=20000, seed=0, max_rounds=1,
+    # seed 1: the sample's first round leaves part of the island pending (seed 0 happens to hit every block of it)
+    out = _refine(_disc_engine(centre, radius, []), x, y, 8, verify_samples=20000, seed=1, max_rounds=1,
                   time_jump=None)
     truth = _truth(x, y, centre, radius)
     info = out["info"]
@@ -109,7 +110,7 @@ def test_island_cut_short_by_the_round_bound_is_unresolved_and_undecided():
     ok = ~out["unresolved"] & out["integrated"]
     np.testing.assert_array_equal(out["labels"][ok], truth[ok])
     # with the default bound the same island is traced completely
-    full = _refine(_disc_engine(centre, radius, []), x, y, 8, verify_samples=20000, seed=0, max_rounds=50,
+    full = _refine(_disc_engine(centre, radius, []), x, y, 8, verify_samples=20000, seed=1, max_rounds=50,
                    time_jump=None)
     assert full["info"]["unresolved"] == 0
     np.testing.assert_array_equal(full["labels"], truth)

@@ -12,8 +12,9 @@ cell centres, integrating only part of the cells:
    differ by more than ``time_jump``, or when a neighbouring block is integrated for
    either reason; else it is *inferred* as the common label (an all-undecided block is
    inferred undecided, never basin);
-3. **verify** — a seeded random sample of inferred cells, plus every inferred cell next
-   to (8 neighbours) an integrated cell of another label, is integrated; where an
+3. **verify** — the inferred cells among ``verify_samples`` cells drawn at random (seeded)
+   from the whole map, plus every inferred cell next to (8 neighbours) an integrated cell
+   of another label, are integrated; where an
    integrated label differs from its inferred one, the whole block it was inferred from
    is integrated and the check repeats around it, until nothing changes or ``max_rounds``.
    Cells still pending at the bound are *unresolved*: set to undecided (−1), never left
@@ -22,6 +23,10 @@ cell centres, integrating only part of the cells:
 A small island of another label strictly inside a block whose corners agree is only
 found when a random sample lands on it; ``info["miss_share_95"]`` (3 / samples, the rule
 of three) bounds the share of inferred cells that could still be wrong at 95 %.
+
+Beyond 4096² the map is refined in tiles, each with a halo (``tile``, ``halo``; see
+:func:`adaptive_basin`), so that memory is bounded by one tile's window plus the compact
+map (16 bytes per cell); the random sample is drawn once for the whole map.
 """
 
 from __future__ import annotations
@@ -169,6 +174,7 @@ def _refine_tiles(engine: Callable[[np.ndarray], dict], x: np.ndarray, y: np.nda
     (``key`` the tile's (row, column) index, ``rows``/``cols`` slices of the map). Tiles for which
     ``skip(key)`` is true are not computed (already in a store)."""
     n_r, n_c = y.size, x.size
+    options["sample"] = _sample((n_r, n_c), options["verify_samples"], options["seed"])
     for a, (r0, r1) in enumerate(_tile_bounds(n_r, tile)):
         for b, (c0, c1) in enumerate(_tile_bounds(n_c, tile)):
             if skip((a, b)):
@@ -266,9 +272,9 @@ def adaptive_basin(
         final cell centres); default: N halved while even, ≥ 128 and the stride N / coarse
         stays ≤ 64 (64…127 cells up to N = 8192; a stride of 64 beyond).
     verify_samples : int
-        The random verification sample: each cell is drawn with probability
-        verify_samples / N² (a seeded hash of its position, so the same cells whatever the
-        tiling) and integrated if it was inferred.
+        The random verification sample: this many cells of the map, drawn without
+        replacement (seeded by ``seed``, the same cells whatever the tiling); those that
+        were inferred are integrated (``info["random_samples"]`` counts them).
     seed : int
         Seed of that sample.
     max_rounds : int
@@ -419,30 +425,18 @@ def adaptive_basin(
     return result
 
 
-def _splitmix64(z: np.ndarray) -> np.ndarray:
-    """The splitmix64 finaliser on uint64 arrays (a bijective integer hash)."""
-    z = z + np.uint64(0x9E3779B97F4A7C15)
-    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    return z ^ (z >> np.uint64(31))
-
-
-def _sampled(rows: np.ndarray, cols: np.ndarray, ncols: int, seed: int, share: float) -> np.ndarray:
-    """Bool: the cells (global indices) of the seeded random verification sample.
-
-    A cell is in the sample when a hash of (seed, its global index) falls below ``share``: the same
-    cells whatever the tiling, so a tiled map samples exactly the cells the whole map samples.
-    """
-    with np.errstate(over="ignore"):
-        key = _splitmix64(np.full(1, seed, dtype=np.uint64))[0]
-        h = _splitmix64(rows.astype(np.uint64) * np.uint64(ncols) + cols.astype(np.uint64) ^ key)
-    return (h >> np.uint64(11)).astype(np.float64) * 2.0 ** -53 < share
+def _sample(total: tuple[int, int], verify_samples: int, seed: int) -> np.ndarray:
+    """The random verification sample: ``verify_samples`` cells of the whole map (flat indices, sorted),
+    drawn without replacement with ``seed``. Drawn once for the map, so every tile checks exactly the
+    drawn cells that fall in it, whatever the tiling."""
+    cells = int(total[0]) * int(total[1])
+    return np.sort(np.random.default_rng(seed).choice(cells, size=min(verify_samples, cells), replace=False))
 
 
 def _refine(engine: Callable[[np.ndarray], dict], x: np.ndarray, y: np.ndarray, coarse: int | None = None, *,
             verify_samples: int, seed: int, max_rounds: int, time_jump: float | None, band: int = 1,
             stride: int | None = None, origin: tuple[int, int] = (0, 0), total: tuple[int, int] | None = None,
-            ) -> dict:
+            sample: np.ndarray | None = None) -> dict:
     """The algorithm of the module docstring on the cell centres x (columns), y (rows).
 
     ``engine(pts)`` labels an (m, 2) array of starts and returns a dict of (m,) arrays
@@ -452,8 +446,8 @@ def _refine(engine: Callable[[np.ndarray], dict], x: np.ndarray, y: np.ndarray, 
     A window of a larger map (the tiles of :func:`_refine_tiles`): ``stride`` is the coarse
     lattice's stride, ``origin`` the global (row, column) of the window's first cell and ``total``
     the map's (rows, columns); the window must start on the coarse lattice and end on it or at the
-    map's last cell, so its lattices are the map's. Each cell is in the random sample with
-    probability ``verify_samples`` / (cells of the map), decided by a hash of its global index.
+    map's last cell, so its lattices are the map's. ``sample``: the map's random sample
+    (:func:`_sample`, flat indices into the map); default drawn here from ``verify_samples`` and ``seed``.
     """
     shape = (y.size, x.size)
     total = shape if total is None else total
@@ -550,13 +544,15 @@ def _refine(engine: Callable[[np.ndarray], dict], x: np.ndarray, y: np.ndarray, 
     undecided_inferred = ~integrated & (labels == UNDECIDED)
 
     # verification
-    share = min(1.0, verify_samples / (float(total[0]) * float(total[1])))
+    if sample is None:
+        sample = _sample(total, verify_samples, seed)
+    rows, cols = np.divmod(sample, total[1])
+    rows, cols = rows - origin[0], cols - origin[1]
+    inside = (rows >= 0) & (rows < shape[0]) & (cols >= 0) & (cols < shape[1])
+    rows, cols = rows[inside], cols[inside]
+    keep = ~integrated[rows, cols]  # the drawn cells that were inferred
     check = np.zeros(shape, dtype=bool)
-    ii, jj = np.nonzero(~integrated)
-    if share > 0 and ii.size:
-        pick = _sampled(ii + origin[0], jj + origin[1], total[1], seed, share)
-        check[ii[pick], jj[pick]] = True
-    del ii, jj
+    check[rows[keep], cols[keep]] = True
     sampled = check.copy()
     check |= ~integrated & _neighbours_differ(labels, integrated, band)
     verified = np.zeros(shape, dtype=bool)
