@@ -230,14 +230,73 @@ def test_busy_port_is_refused_with_one_line(capsys):
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 
-def _chromium_console(url: str, profile) -> tuple[int, list[str]]:
-    """Open ``url`` in headless Chromium (as tests/test_report_browser.py does); its exit code and console lines."""
-    cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-           "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run",
-           f"--user-data-dir={profile}", "--enable-logging=stderr", "--v=0", "--virtual-time-budget=8000",
-           "--dump-dom", url]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    return proc.returncode, [line for line in proc.stderr.splitlines() if ":CONSOLE" in line]
+def _render_in_chromium(url: str, profile, seconds: float = 30.0) -> dict:
+    """Open ``url`` in headless Chromium driven over the DevTools protocol (tornado's websocket client).
+
+    Waits until BokehJS has rendered the document's views, then returns ``views`` (Bokeh's root views),
+    ``models`` (the page's Bokeh models) and ``errors`` (uncaught exceptions and console errors).
+    """
+    import asyncio
+    import json
+
+    from tornado.websocket import websocket_connect
+
+    port = _free_port()
+    proc = subprocess.Popen([CHROMIUM, "--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+                             "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                             "--no-first-run", f"--user-data-dir={profile}", f"--remote-debugging-port={port}",
+                             "--window-size=1400,1200", "about:blank"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+    async def drive() -> dict:
+        deadline = time.monotonic() + seconds
+        while True:
+            try:
+                with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=5) as resp:
+                    page = next(t for t in json.load(resp) if t["type"] == "page")
+                break
+            except (OSError, StopIteration):
+                assert time.monotonic() < deadline, "Chromium's DevTools did not answer"
+                await asyncio.sleep(0.1)
+        ws = await websocket_connect(page["webSocketDebuggerUrl"], max_message_size=2**26)
+        errors: list[str] = []
+        ids = iter(range(1, 10**6))
+
+        async def call(method: str, **params) -> dict:
+            me = next(ids)
+            await ws.write_message(json.dumps({"id": me, "method": method, "params": params}))
+            while True:
+                msg = json.loads(await ws.read_message())
+                if msg.get("method") == "Runtime.exceptionThrown":
+                    d = msg["params"]["exceptionDetails"]
+                    errors.append(str(d.get("exception", {}).get("description") or d.get("text"))[:300])
+                elif msg.get("method") == "Runtime.consoleAPICalled" and msg["params"]["type"] == "error":
+                    errors.append(str(msg["params"]["args"])[:300])
+                if msg.get("id") == me:
+                    return msg.get("result", {})
+
+        async def value(expression: str):
+            return (await call("Runtime.evaluate", expression=expression, returnByValue=True))["result"].get("value")
+
+        await call("Runtime.enable")
+        await call("Page.enable")
+        await call("Page.navigate", url=url)
+        views = -1
+        while time.monotonic() < deadline:
+            views = await value("window.Bokeh && Bokeh.index ? Object.keys(Bokeh.index).length : -1")
+            if views > 0:
+                break
+            await asyncio.sleep(0.2)
+        await asyncio.sleep(1.0)  # let the first updates arrive and render
+        models = await value("window.Bokeh && Bokeh.documents.length ? Bokeh.documents[0].all_models.size : -1")
+        ws.close()
+        return {"views": views, "models": models, "errors": errors}
+
+    try:
+        return asyncio.run(drive())
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
 
 
 def test_served_page_answers_over_http_renders_in_chromium_and_ctrl_c_stops_it(tmp_path):
@@ -256,12 +315,10 @@ def test_served_page_answers_over_http_renders_in_chromium_and_ctrl_c_stops_it(t
             status, page = resp.status, resp.read().decode()
         assert status == 200
         assert "<title>herdkit explore</title>" in page
-        # the page in a browser: Bokeh connects its websocket (the session builds the app) and logs no error
-        code, console = _chromium_console(f"http://127.0.0.1:{port}/", tmp_path / "profile")
-        assert code == 0
-        assert any("Websocket connection 0 is now open" in line for line in console), console
-        bad = [line for line in console if not re.search(r":INFO:CONSOLE", line) or "rror" in line]
-        assert not bad, bad
+        # the page in a browser: BokehJS renders the session's document, with no JavaScript error
+        seen = _render_in_chromium(f"http://127.0.0.1:{port}/", tmp_path / "profile")
+        assert seen["views"] > 0 and seen["models"] > 50, seen
+        assert seen["errors"] == [], seen["errors"]
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=30)
     finally:
