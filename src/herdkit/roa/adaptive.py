@@ -453,7 +453,7 @@ def _refine(engine: Callable[[np.ndarray], dict], x: np.ndarray, y: np.ndarray, 
     total = shape if total is None else total
     s = x.size // coarse if stride is None else int(stride)
     labels = np.full(shape, UNDECIDED, dtype=np.int8)
-    times = np.full(shape, np.nan)
+    times = np.full(shape, np.nan, dtype=np.float32)  # the result's dtype (tguess keeps float64)
     status = np.full(shape, INFERRED, dtype=np.int8)
     n_steps = np.zeros(shape, dtype=np.int32)
     n_rhs = np.zeros(shape, dtype=np.int32)
@@ -508,12 +508,21 @@ def _refine(engine: Callable[[np.ndarray], dict], x: np.ndarray, y: np.ndarray, 
         same = (c00 == c01) & (c00 == c10) & (c00 == c11)
         del c01, c10, c11
         if time_jump is not None:  # the decision time jumps across a filament thinner than the block
-            t00, t01, t10, t11 = corners(tguess)
-            tmin = np.minimum(np.minimum(t00, t01), np.minimum(t10, t11))
-            tmax = np.maximum(np.maximum(t00, t01), np.maximum(t10, t11))
-            tmean = (t00 + t01 + t10 + t11) / 4
-            del t00, t01, t10, t11
-            same &= tmax - tmin <= time_jump
+            # min, max and mean of the four corners, one corner at a time (one corner array alive, not four);
+            # the sum in the order ((t00 + t01) + t10) + t11
+            rlo, rhi = tguess.take(lo_r, axis=0), tguess.take(hi_r, axis=0)
+            tmin = rlo.take(lo_c, axis=1)
+            tmax, tmean = tmin.copy(), tmin.copy()
+            for rows, cols in ((rlo, hi_c), (rhi, lo_c), (rhi, hi_c)):
+                corner = rows.take(cols, axis=1)
+                np.minimum(tmin, corner, out=tmin)
+                np.maximum(tmax, corner, out=tmax)
+                tmean += corner
+                del corner
+            del rlo, rhi
+            tmean /= 4
+            np.subtract(tmax, tmin, out=tmax)
+            same &= tmax <= time_jump
             del tmin, tmax
         same &= ~_dilate(~same, 1)  # a block next to a block with differing corners is integrated too
         full = lat_r.size == shape[0] and lat_c.size == shape[1]  # the last level: the whole grid (masked copies)
