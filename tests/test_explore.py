@@ -368,11 +368,16 @@ def test_a_served_session_recomputes_when_a_slider_is_released():
         omega._property_values["value_throttled"] = 5.0
         omega.trigger("value_throttled", 2.0, 5.0)
         deadline = time.monotonic() + 30
-        while app.settings.omega != 5.0 and time.monotonic() < deadline:
+        def basin_omega():
+            return None if app.basin_result is None else app.basin_result.params.omega
+
+        while basin_omega() != 5.0 and time.monotonic() < deadline:
             client.request_server_info()  # runs the client's loop, which sends the change
             time.sleep(0.1)
         assert app.settings.omega == 5.0 and app.errors == {}
         assert rounds_to(app.equilibrium_rows[0]["r"], "0.2434")  # omega = 5: the paper's Fig 6
+        assert basin_omega() == 5.0  # the basin map follows (computed right after the other views)
+        assert app.trajectory.model.omega == 5.0
         client.close()
     finally:
         if servers:

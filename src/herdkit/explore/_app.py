@@ -295,29 +295,53 @@ class Explorer:
         self.refusals.pop("controls", None)
         self._set_error("controls", None)
         self.settings = s
+        for view in ("equilibria", "herd"):
+            self._run_view(view, s)
+        if self._doc is not None and self._debounce > 0 and self._keys.get("basin") != self._key("basin", s):
+            # served: send the equilibria and the herd first, and compute the (slower) basin map right after
+            self.basin_legend.object = "<small><b>computing the basin map …</b></small>"
+            self._doc.add_timeout_callback(self._basin_later, 50)
+        else:
+            self._run_view("basin", s)
+        self._show_status()
+
+    def _basin_later(self) -> None:
+        self._run_view("basin", self.settings)
+        self._show_status()
+
+    def _key(self, view: str, s: Settings) -> tuple:
+        """What ``view`` depends on: it is recomputed only when this changes."""
         model_key = (s.k, s.omega, s.R, s.k1, s.law, s.p, s.length, s.v_max)
-        plan = (("equilibria", (model_key, s.kappa), self._update_theory),
-                ("herd", (model_key, s.kappa, s.evaders, s.seed, s.noise, s.t_final), self._update_herd),
-                ("basin", (model_key, s.kappa, s.grid, s.t_final, self.basin_toggle.value), self._update_basin))
-        for view, key, update in plan:
-            if self._keys.get(view) == key:
-                continue
-            t0 = time.perf_counter()
-            try:
-                update(s)
-                self.refusals.pop(view, None)
-                self._set_error(view, None)
-            except (ValueError, TypeError, OverflowError) as exc:
-                self.refusals[view] = exc
-                self._clear(view)
-                self._set_error(view, page_message(exc))
-            except Exception as exc:  # a bug: said in the page, the server goes on
-                self.refusals[view] = exc
-                self._clear(view)
-                self._set_error(view, f"internal error ({type(exc).__name__}: {exc}); this is a bug in herdkit, "
-                                      f"please report it with the settings.")
-            self._keys[view] = key
-            self.seconds[view] = time.perf_counter() - t0
+        if view == "equilibria":
+            return (model_key, s.kappa)
+        if view == "herd":
+            return (model_key, s.kappa, s.evaders, s.seed, s.noise, s.t_final)
+        return (model_key, s.kappa, s.grid, s.t_final, self.basin_toggle.value)
+
+    def _run_view(self, view: str, s: Settings) -> None:
+        key = self._key(view, s)
+        if self._keys.get(view) == key:
+            return
+        update = {"equilibria": self._update_theory, "herd": self._update_herd, "basin": self._update_basin}[view]
+        t0 = time.perf_counter()
+        try:
+            update(s)
+            self.refusals.pop(view, None)
+            self._set_error(view, None)
+        except (ValueError, TypeError, OverflowError) as exc:
+            self.refusals[view] = exc
+            self._clear(view)
+            self._set_error(view, page_message(exc))
+        except Exception as exc:  # a bug: said in the page, the server goes on
+            self.refusals[view] = exc
+            self._clear(view)
+            self._set_error(view, f"internal error ({type(exc).__name__}: {exc}); this is a bug in herdkit, "
+                                  f"please report it with the settings.")
+        self._keys[view] = key
+        self.seconds[view] = time.perf_counter() - t0
+
+    def _show_status(self) -> None:
+        s = self.settings
         try:
             described = s.model().describe()
         except (ValueError, TypeError):  # pragma: no cover - the settings were validated
