@@ -1,7 +1,10 @@
 """Certified basins by Poincaré–Bendixson: a polygon proved positively invariant, with one equilibrium and no cycle.
 
 For the circle law the lone evader's turning-frame system ẋ = f(x) is planar and
-autonomous, analytic off the pursuer's singular point p = (R, 0). Let P be a closed
+autonomous, analytic off the pursuer's singular point p = (R, 0); so is the spiral leader's
+at fixed κ, except at the origin, where r = |x| has a kink and f is only Lipschitz (the
+argument below holds for a locally Lipschitz field: unique solutions, Poincaré–Bendixson,
+and Green's theorem for Lipschitz vector fields). Let P be a closed
 polygon (a simple closed polygonal curve and its inside). If
 
 (i)   on every edge, with n_out its outward normal, n_out · f < 0 (the field points
@@ -32,6 +35,13 @@ exactly and (i)–(iii) are proved in ball arithmetic (:mod:`._arb`): each edge'
 parameter interval is bisected until its piece is proved, and a box covering P is
 bisected until every piece is decided. Pieces left undecided at the budget are
 reported, never dropped.
+
+For the spiral leader, where div f > 0 on part of the disc r ≤ κ and there is no saddle,
+(iii) is proved for the Dulac function B = exp(φ) (φ a polynomial, :class:`Dulac`, fitted
+by :func:`fit_dulac`): div(B f) = B (div f + ∇φ · f) < 0, bounded on each box by the
+mean-value form with second derivatives (jets of jets), and on a box about the origin
+over angle sectors; and P is the trapping polygon of :func:`spiral_polygon`, a curve traced
+along the field turned outwards for one turn about the origin and closed by a segment.
 """
 
 from __future__ import annotations
