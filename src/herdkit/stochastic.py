@@ -115,27 +115,40 @@ def _sra1_step(drift: Callable[[float, np.ndarray], np.ndarray], t: float, x: np
     return x + h * (f0 / 3.0 + 2.0 * f1 / 3.0) + sigma * dW
 
 
+def _three_point_digits() -> np.ndarray:
+    """(1296, 4) int8: the four three-point values (−1, 0, +1, in units of √(3h)) of each cell q = ⌊1296 u⌋.
+
+    q = 216 d₁ + 36 d₂ + 6 d₃ + d₄ in base 6; digit 0 is −1, digit 1 is +1, the four others 0."""
+    q = np.arange(1296)
+    digits = np.stack([q // 216, q // 36 % 6, q // 6 % 6, q % 6], axis=-1)
+    return ((digits == 1).astype(np.int8) - (digits == 0).astype(np.int8)).astype(np.int8)
+
+
+THREE_POINT_DIGITS = _three_point_digits()
+"""The table of :func:`three_point_increments` (read by the engine's compiled code as a constant)."""
+
+
 def three_point_increments(u: Any, h: float) -> tuple[Any, Any, Any, Any]:
     """Four independent three-point increments ΔŴ from one uniform u ∈ [0, 1) (a NumPy array or a float).
 
     ΔŴ = ±√(3h) with probability 1/6 each and 0 with probability 2/3: mean 0, E ΔŴ² = h,
     E ΔŴ³ = 0, E ΔŴ⁴ = 3h², E ΔŴ⁵ = 0, the moments of a Gaussian ΔW that a weak order-2
     scheme needs (Kloeden & Platen, 1992, §14.2). The 6⁴ = 1296 outcomes of the four are the
-    cells q = ⌊1296 u⌋ = 216 d₁ + 36 d₂ + 6 d₃ + d₄ (u on NumPy's grid of 2⁻⁵³, so each outcome's
-    probability is exact to about 2⁻⁴²); digit 0 is −√(3h), digit 1 is +√(3h), the four others
-    0. Written in arithmetic only, so that the engine compiles this very function for its
-    scalars. A flock's evaders 2i and 2i + 1 take (d₁, d₂) and (d₃, d₄) of uniform i.
+    cells q = ⌊1296 u⌋ = 216 d₁ + 36 d₂ + 6 d₃ + d₄ (u on NumPy's grid of 2⁻⁵³, so each
+    outcome's probability is exact to about 2⁻⁴²; q = 1296, which rounding can give for u
+    within 2⁻⁵³ of 1, is the last cell); digit 0 is −√(3h), digit 1 is +√(3h), the four others
+    0 (:data:`THREE_POINT_DIGITS`; the engine reads the same table at the same cell,
+    :func:`three_point_cell`). A flock's evaders 2i and 2i + 1 take (d₁, d₂) and (d₃, d₄) of uniform i.
     """
-    q = np.floor(1296.0 * u)
-    d1 = np.floor(q / 216.0)
-    q = q - 216.0 * d1
-    d2 = np.floor(q / 36.0)
-    q = q - 36.0 * d2
-    d3 = np.floor(q / 6.0)
-    d4 = q - 6.0 * d3
+    row = THREE_POINT_DIGITS[three_point_cell(np.asarray(u, dtype=float)).astype(np.int64)]
     a = math.sqrt(3.0 * h)
-    return (a * ((d1 == 1.0) * 1.0 - (d1 == 0.0) * 1.0), a * ((d2 == 1.0) * 1.0 - (d2 == 0.0) * 1.0),
-            a * ((d3 == 1.0) * 1.0 - (d3 == 0.0) * 1.0), a * ((d4 == 1.0) * 1.0 - (d4 == 0.0) * 1.0))
+    return a * row[..., 0], a * row[..., 1], a * row[..., 2], a * row[..., 3]
+
+
+def three_point_cell(u: Any) -> Any:
+    """The row ⌊1296 u⌋ of :data:`THREE_POINT_DIGITS` for a uniform u ∈ [0, 1), as a float (array or scalar):
+    the one formula of both paths (the engine compiles it)."""
+    return np.minimum(np.floor(1296.0 * u), 1295.0)
 
 
 def _weak2_step(drift: Callable[[float, np.ndarray], np.ndarray], t: float, x: np.ndarray, h: float, sigma: Any,

@@ -29,7 +29,8 @@ Schemes (``SCHEME_*``):
   :func:`herdkit.stochastic.simulate_sde`'s (the same result for the same ξ1, ξ2).
 * weak2 (Kloeden & Platen 1992, eq. (15.1.1) for additive noise: the stochastic Heun
   method, weak order 2): with three-point increments ΔŴ, four from one uniform (two evaders)
-  (:func:`herdkit.stochastic.three_point_increments`, compiled here),
+  (:func:`herdkit.stochastic.three_point_increments`: the row ⌊1296 u⌋ of its table, the cell
+  compiled from :func:`herdkit.stochastic.three_point_cell`),
   Ῡ = X_k + h f(t_k, X_k) + σ_e ΔŴ, X_{k+1} = X_k + (h/2)(f(t_k, X_k) + f(t_k + h, Ῡ)) + σ_e ΔŴ.
   The stage at t_k + h holds the sensor sample of step k, as the reference path does.
 
@@ -74,7 +75,8 @@ import numba
 import numpy as np
 
 from ..model import _formulas as F
-from ..stochastic import three_point_increments as _three_point_py
+from ..stochastic import THREE_POINT_DIGITS as _DIGITS
+from ..stochastic import three_point_cell as _three_point_cell_py
 
 # Set before this source is executed again for a custom law's instance.
 _KERNELS = globals().get("_KERNELS")
@@ -96,7 +98,7 @@ _pursuer_radius = _formula(F.pursuer_radius)
 _circling_rate = _formula(F.circling_rate)
 _radial_rate = _formula(F.radial_rate)
 _uv_velocity = _formula(F.uv_velocity)
-_three_point = _formula(_three_point_py)
+_three_point_cell = _formula(_three_point_cell_py)
 _speed_over_distance = _formula(F.speed_over_distance)
 _BUILTIN_LAW = getattr(_KERNELS, "_CUSTOM_SPEED", None) is None
 """This instance runs a built-in law (the record's), not a user's: the drift may fold the law's dispatch."""
@@ -273,6 +275,11 @@ def one_flock(i, X0, kappa, leader, esc, rng, n_periods, target, m, fpar, ipar, 
     kn = 4 if scheme == SCHEME_SRA1 else 2
     xi = np.zeros(kn * n + 2)  # (+2: weak2's last uniform serves a pair, of which an odd flock uses one)
     n_pairs = (n + 1) // 2
+    # weak2's uniforms, drawn ahead for a block of steps (the same stream as one at a time: nothing else draws
+    # after the sensor samples)
+    w_block = max(1, 4096 // n_pairs)
+    w_buf = np.zeros(1)
+    w_at = 0
     u = np.empty(n)
     v = np.empty(n)
     for j in range(n):
@@ -351,13 +358,14 @@ def one_flock(i, X0, kappa, leader, esc, rng, n_periods, target, m, fpar, ipar, 
                     status[i, j] = ST_ESCAPED
                     t_event[i, j] = t
         # the herded-time test at every step (whatever is output): the last step outside the ε-ball
-        if herd != 0:
+        if herd != 0:  # (a branch-free count, which vectorises; NaN counts as outside)
+            inside = 0
             for j in range(n):
                 du = u[j] - tu
                 dv = v[j] - tv
-                if not (du * du + dv * dv <= eps2):
-                    lb = s
-                    break
+                inside += du * du + dv * dv <= eps2
+            if inside < n:
+                lb = s
         # outputs at this step
         while ko < T and out_steps[ko] == s:
             if store != 0:
@@ -371,8 +379,18 @@ def one_flock(i, X0, kappa, leader, esc, rng, n_periods, target, m, fpar, ipar, 
         # one step: this step's normals first (ξ1 of every evader, then ξ2 for SRA1), as the reference draws them
         if sig_e > 0.0:
             if scheme == SCHEME_WEAK2:  # the increments ΔŴ themselves (not normals): four from one uniform
+                if w_at == 0:
+                    w_buf = rng.random(n_pairs * min(w_block, n_steps - s))
+                a3 = math.sqrt(3.0 * h)
                 for j in range(n_pairs):
-                    xi[4 * j], xi[4 * j + 1], xi[4 * j + 2], xi[4 * j + 3] = _three_point(rng.random(), h)
+                    c = np.int64(_three_point_cell(w_buf[w_at + j]))
+                    xi[4 * j] = a3 * _DIGITS[c, 0]
+                    xi[4 * j + 1] = a3 * _DIGITS[c, 1]
+                    xi[4 * j + 2] = a3 * _DIGITS[c, 2]
+                    xi[4 * j + 3] = a3 * _DIGITS[c, 3]
+                w_at += n_pairs
+                if w_at >= w_buf.shape[0]:
+                    w_at = 0
             else:
                 for q in range(kn * n):
                     xi[q] = rng.standard_normal()
