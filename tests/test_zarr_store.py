@@ -55,13 +55,13 @@ def test_zarr_round_trip_is_exact(tmp_path, w1_64):
     assert back.fraction == w1_64.fraction and back.info["integrated_fraction"] == w1_64.info["integrated_fraction"]
     assert back.info["seed"] == 0 and back.info["coarse"] == 8
     assert len(_chunk_files(path, "labels")) == 9  # 64 = 24 + 24 + 16 per side: 3 × 3 chunks
-    # a brute-force map too (no masks; its int32 labels are stored as int8: values equal)
+    # a brute-force map too (no masks): labels int8 on disk, every array read back in its own dtype
     ref = hk.basin(CIRCLE, "circle", grid=20, t_final=60.0)
-    back = load_basin(save_basin_zarr(ref, tmp_path / "circle.zarr", chunk=8))
+    path = save_basin_zarr(ref, tmp_path / "circle.zarr", chunk=8)
+    assert zarr.open_group(str(path), mode="r")["labels"].dtype == np.int8
+    back = load_basin(path)
     assert type(back) is hk.BasinResult
-    for name in ARRAYS:
-        np.testing.assert_array_equal(getattr(back, name), getattr(ref, name).astype(getattr(back, name).dtype))
-    np.testing.assert_array_equal(back.times, ref.times.astype(np.float32))
+    _assert_same_map(ref, back, masks=False)
 
 
 def test_npz_round_trip_keeps_the_adaptive_masks(tmp_path, w1_64):

@@ -9,6 +9,8 @@ Layout of ``MAP.zarr`` (Zarr format 3, one folder)::
     labels/                    int8 (N, N), dimensions (y, x), chunks C × C, Zstandard-compressed
     times/                     float32 (N, N), decision times (NaN where a cell was inferred); optional
     status/, n_steps/, n_rhs/  int8, int32, int32 (N, N)
+                               (a brute-force map keeps its own dtypes, float64 times and int64
+                               work, and its labels are read back as int32)
     integrated/, unresolved/   bool (N, N), adaptive maps only
     x/, y/                     float64 cell centres, the dimension coordinates
 
@@ -150,8 +152,11 @@ class ZarrMapWriter:
 
     @classmethod
     def open(cls, path: str | os.PathLike, *, spec: Mapping[str, Any], x: np.ndarray, y: np.ndarray, chunk: int,
-             names: tuple[str, ...], resume: bool = False, argument: str = "store") -> "ZarrMapWriter":
-        """Create the store, or reopen it to resume (refused, store untouched, if it was made for another map)."""
+             names: tuple[str, ...], resume: bool = False, argument: str = "store",
+             dtypes: Mapping[str, Any] | None = None) -> "ZarrMapWriter":
+        """Create the store, or reopen it to resume (refused, store untouched, if it was made for another map).
+
+        ``dtypes``: the stored dtype of each array (default :data:`DTYPES`, the adaptive map's)."""
         import zarr
 
         p = _check_store_path(path, argument)
@@ -176,9 +181,10 @@ class ZarrMapWriter:
             return cls(p, group, int(meta["chunk"]), tuple(meta["arrays"]))
         n_r, n_c = y.size, x.size
         group = zarr.open_group(str(p), mode="w", zarr_format=3)
+        dtypes = {**DTYPES, **(dtypes or {})}
         for name in names:
-            group.create_array(name, shape=(n_r, n_c), chunks=(chunk, chunk), dtype=DTYPES[name],
-                               dimension_names=["y", "x"], fill_value=np.zeros((), DTYPES[name]).item(),
+            group.create_array(name, shape=(n_r, n_c), chunks=(chunk, chunk), dtype=dtypes[name],
+                               dimension_names=["y", "x"], fill_value=np.zeros((), dtypes[name]).item(),
                                config={"write_empty_chunks": True})
         for name, values in (("x", x), ("y", y)):
             arr = group.create_array(name, shape=values.shape, chunks=values.shape, dtype=np.float64,
@@ -233,7 +239,8 @@ class ZarrMapWriter:
         rows = slice(a * self.chunk, a * self.chunk + arrays["labels"].shape[0])
         cols = slice(b * self.chunk, b * self.chunk + arrays["labels"].shape[1])
         for name in self.names:
-            self.group[name][rows, cols] = np.asarray(arrays[name], dtype=DTYPES[name])
+            arr = self.group[name]
+            arr[rows, cols] = np.asarray(arrays[name]).astype(arr.dtype, copy=False)
         rec = {"sha256": {name: self._digest(name, key) for name in self.names}, "counts": _jsonable(dict(counts))}
         chunks = self.records()
         chunks[f"{a}.{b}"] = rec
@@ -297,16 +304,22 @@ def save_basin_zarr(result, path: str | os.PathLike, *, chunk: int = DEFAULT_CHU
     adaptive = getattr(result, "integrated", None) is not None
     names = tuple(n for n in MAP_ARRAYS if times or n != "times") + (ADAPTIVE_ARRAYS if adaptive else ())
     n_r, n_c = result.labels.shape
+    lo, hi = (int(result.labels.min()), int(result.labels.max())) if result.labels.size else (0, 0)
+    if lo < -128 or hi > 127:
+        raise ValueError(f"`result` has labels from {lo} to {hi}; a Zarr map stores labels as int8 (-128..127).")
+    # labels on disk as int8; every other array in its own dtype, and each read back as it was
+    dtypes = {name: np.int8 if name == "labels" else getattr(result, name).dtype for name in names}
+    meta = dict(_metadata(result, command), dtypes={name: getattr(result, name).dtype.str for name in names})
     tmp = Path(tempfile.mkdtemp(dir=p.parent if str(p.parent) else ".", prefix=f".{p.name}.", suffix=".tmp"))
     try:
         target = tmp / "map.zarr"
         writer = ZarrMapWriter.open(target, spec={"saved": True}, x=result.x, y=result.y, chunk=int(chunk),
-                                    names=names)
+                                    names=names, dtypes=dtypes)
         for a in range(0, -(-n_r // chunk)):
             for b in range(0, -(-n_c // chunk)):
                 sl = (slice(a * chunk, (a + 1) * chunk), slice(b * chunk, (b + 1) * chunk))
                 writer.write((a, b), {name: getattr(result, name)[sl] for name in names}, {})
-        writer.finish(_metadata(result, command))
+        writer.finish(meta)
         old = None
         if p.exists():
             old = Path(tempfile.mkdtemp(dir=tmp, prefix="old-"))
@@ -380,5 +393,7 @@ def load_basin(path: str | os.PathLike, *, verify: bool = True):
         if bad:
             raise ValueError(f"`path` {str(p)!r}: chunk(s) {', '.join(bad[:8])} do not match their SHA-256 checksum "
                              f"(altered on disk); rerun with resume (--resume) to recompute them.")
+    dtypes = meta.get("dtypes") or {}
     arrays = {name: group[name][...] for name in (*meta["arrays"], "x", "y")}
+    arrays = {name: a.astype(np.dtype(dtypes[name]), copy=False) if name in dtypes else a for name, a in arrays.items()}
     return _result_from(meta, arrays)
