@@ -39,7 +39,8 @@ def register(sub) -> None:
                    help=f"evader noise sigma_e: dx = f dt + sigma_e dW (at most {LIMITS['noise']:g}, default 0)")
     g.add_argument("--t-final", type=positive_real, default=DEFAULTS["t_final"],
                    help=f"length of the run and longest integration of the basin map (at most "
-                        f"{LIMITS['t_final']:g}, default {DEFAULTS['t_final']:g})")
+                        f"{LIMITS['t_final']:g}, and omega * t_final at most {LIMITS['phase']:g} rad; default "
+                        f"{DEFAULTS['t_final']:g})")
     g.add_argument("--grid", type=integer, default=DEFAULTS["grid"], metavar="N",
                    help=f"basin map of N x N cells ({MIN_GRID} to {LIMITS['grid']}, default {DEFAULTS['grid']})")
     g.add_argument("--no-basin", action="store_true", help="start with the basin map off (its checkbox turns it on)")
