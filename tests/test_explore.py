@@ -208,6 +208,13 @@ def test_check_refuses_bad_start_values_in_one_sentence(argv, needle, capsys):
     assert len(lines) == 1 and lines[0].startswith("herdkit explore: error: ") and needle in lines[0], lines
 
 
+def test_without_panel_the_command_says_what_to_install(monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "panel", None)  # import panel raises ImportError
+    assert main(["explore", "--check"]) == 1
+    assert capsys.readouterr().err == ('herdkit explore: error: the app needs Panel and Bokeh; install them with pip '
+                                       'install "herdkit[explore]".\n')
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))

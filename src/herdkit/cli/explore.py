@@ -68,6 +68,13 @@ def run(args: argparse.Namespace) -> int:
     from ..explore import Explorer, check_port, serve
 
     check_port(args.port)
+    try:
+        import bokeh  # noqa: F401
+        import panel  # noqa: F401
+    except ImportError:
+        print('herdkit explore: error: the app needs Panel and Bokeh; install them with pip install "herdkit[explore]".',
+              file=sys.stderr)
+        return 1
     settings = settings_from_args(args)
     # the page at the start values, built once: a view that refuses them is bad input (and Numba is warm after)
     app = Explorer(settings, basin=not args.no_basin, debounce_ms=0)

@@ -64,6 +64,8 @@ def serve(settings: Settings | None = None, *, port: int = DEFAULT_PORT, show: b
     from ._app import TITLE
 
     port = check_port(port)
+    # the handlers before Panel installs its own: restored when the server stops
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         server = pn.serve({"/": session_factory(settings, basin=basin)}, port=port, address=ADDRESS,
                           websocket_origin=[f"{ADDRESS}:{port}", f"localhost:{port}"], show=False, start=False,
@@ -81,7 +83,6 @@ def serve(settings: Settings | None = None, *, port: int = DEFAULT_PORT, show: b
     def stop(*_):
         server.io_loop.asyncio_loop.call_soon_threadsafe(server.io_loop.stop)
 
-    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         for sig in previous:
             signal.signal(sig, stop)
