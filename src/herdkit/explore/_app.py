@@ -114,6 +114,7 @@ class Explorer:
         self._debounce = int(debounce_ms)
         self._doc = pn.state.curdoc
         self._pending = None
+        self._holding = False
         self._frames: dict[str, np.ndarray] = {}
         self._build_controls(basin)
         self._build_views()
@@ -179,14 +180,21 @@ class Explorer:
         unknown = set(values) - set(self.controls)
         if unknown:
             raise ValueError(f"unknown control {sorted(unknown)[0]!r}; the controls are {', '.join(self.controls)}.")
-        for name, value in values.items():
-            w = self.controls[name]
-            if hasattr(w, "end") and w.end is not None and isinstance(value, (int, float)):
-                w.param.update(start=min(w.start, value), end=max(w.end, value))
-            w.value = value
+        self._holding = True  # one recomputation for all the values
+        try:
+            for name, value in values.items():
+                w = self.controls[name]
+                if hasattr(w, "end") and w.end is not None and isinstance(value, (int, float)):
+                    w.param.update(start=min(w.start, value), end=max(w.end, value))
+                w.value = value
+        finally:
+            self._holding = False
+        self._changed()
 
     def _changed(self, *events) -> None:
         self._enable_law_parameters()
+        if self._holding:
+            return
         if self._doc is None or self._debounce <= 0:
             self.recompute()
             return
