@@ -8,13 +8,21 @@ import sys
 from ..params import DEFAULT_KAPPA
 from ._common import add_kappa_argument, add_law_arguments, integer, model_from_args, nonnegative_real, positive_real
 
-DEFAULTS = {"evaders": 5, "seed": 0, "noise": 0.0, "t_final": 60.0, "grid": 64}
-"""The app's start values of the flock, the run and the basin map (the model's are the shared model options')."""
+def _defaults() -> dict:
+    """The app's start values of the flock, the run and the basin map: :class:`herdkit.explore.Settings`'s defaults
+    (the model's are the shared model options')."""
+    import dataclasses
+
+    from ..explore import Settings
+
+    return {f.name: f.default for f in dataclasses.fields(Settings)}
 
 
 def register(sub) -> None:
     from ..explore._compute import LIMITS, MIN_GRID
     from ..explore._serve import DEFAULT_PORT
+
+    DEFAULTS = _defaults()
 
     p = sub.add_parser(
         "explore",

@@ -16,14 +16,11 @@ from typing import Any
 import numpy as np
 
 from .._validate import integer, nonnegative, positive
+from ..cli._common import law_default as _law_default
 from ..model import DEFAULT_KAPPA, PAPER_EXAMPLE, Exponential, InversePower, Model, Pursuer, Saturated
 
 __all__ = ["Settings", "LAW_NAMES", "LIMITS", "compute_theory", "compute_herd", "compute_basin", "initial_flock",
            "basin_case", "DT", "LEADER_ANGLE"]
-
-
-def _law_default(law: type, name: str) -> float:
-    return next(f.default for f in dataclasses.fields(law) if f.name == name)
 
 
 LAW_NAMES = ("inverse-power", "exponential", "saturated")
