@@ -156,10 +156,12 @@ def compute_herd(s: Settings):
 
     if s.noise == 0.0:
         t_eval = np.linspace(0.0, s.t_final, MAX_FRAMES + 1)
-    else:  # the fixed steps' grid (simulate_sde refuses a t_final that is no multiple of the step)
+    else:  # the fixed steps' grid
         steps = round(s.t_final / DT)
-        on_grid = steps >= 1 and abs(steps * DT - s.t_final) <= 1e-9 * s.t_final
-        t_eval = np.unique(np.round(np.linspace(0, steps, MAX_FRAMES + 1))) * DT if on_grid else None
+        if steps < 1 or abs(steps * DT - s.t_final) > 1e-9 * s.t_final:
+            raise ValueError(f"with noise the run takes fixed steps of {DT:g}, so `t_final` must be a multiple of "
+                             f"{DT:g}, got {s.t_final:g}.")
+        t_eval = np.unique(np.round(np.linspace(0, steps, MAX_FRAMES + 1))) * DT
     return simulate_sde(s.params(), initial_flock(s), s.t_final, disturbance=Disturbance(noise=s.noise), dt=DT,
                         seed=s.seed, t_eval=t_eval)
 
