@@ -498,18 +498,18 @@ def spiral_polygon(params: Any, kappa: float, *, theta: float = 0.01, spacing: f
 
             sol = solve_ivp(turned, (0.0, 8 * math.pi / model.omega), y0, method="DOP853", rtol=1e-10, atol=1e-12,
                             dense_output=True, max_step=0.05)
-            ang = np.unwrap(np.arctan2(sol.y[1], sol.y[0]))
-            ang = ang - ang[0]
+            raw = np.unwrap(np.arctan2(sol.y[1], sol.y[0]))
+            ang = raw - raw[0]
             past = np.nonzero(ang <= -2 * math.pi)[0]
-            if len(past) == 0:
+            if len(past) == 0 or past[0] == 0:
                 continue
             i = int(past[0])
             from scipy.optimize import brentq
 
-            def wrapped(t):
+            def wrapped(t, i=i, raw=raw):  # the turned angle at t (continued from the last step before) plus 2π
                 y = sol.sol(t)
-                a = np.unwrap([ang[i - 1], math.atan2(y[1], y[0])])[1]
-                return a + 2 * math.pi
+                a = np.unwrap([raw[i - 1], math.atan2(y[1], y[0])])[1]
+                return a - raw[0] + 2 * math.pi
 
             t_end = brentq(wrapped, sol.t[i - 1], sol.t[i], xtol=1e-14)
             dense = sol.sol(np.linspace(0.0, t_end, 20001)).T
@@ -525,8 +525,9 @@ def spiral_polygon(params: Any, kappa: float, *, theta: float = 0.01, spacing: f
             if np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)) < 0:
                 poly = poly[::-1]
             return np.ascontiguousarray(poly, dtype=float)
-    raise ValueError("no traced curve of the spiral leader contracts over a turn around the disc r <= kappa; "
-                     "try another `theta`.")
+    raise ValueError(f"no curve traced along the spiral leader's field contracts over a turn while staying outside "
+                     f"the disc r <= {1 + margin:g} kappa (kappa = {kappa:g}), so this construction gives no trapping "
+                     "polygon; try another `theta` or the ellipse method.")
 
 
 def fit_dulac(params: Any, kappa: float, vertices: np.ndarray, *, degree: int = 4, n: int = 121,
