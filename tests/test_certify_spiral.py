@@ -154,6 +154,26 @@ def test_cli_spiral_polygon(capsys, cert):
     res = json.loads(out)
     assert status == 1 and not res["certified"] and res["contains_kappa_circle"] is False
     assert res["case"] == "leader" and res["vertices"] == len(cert.vertices) and "not certified" in err
+    assert res["set"]["type"] == "polygon" and np.array_equal(np.array(res["set"]["vertices"]), cert.vertices)
     status = main(["certify", "--kappa", "1", "--json"])  # the ellipse: certified, but not around the circle
     res = json.loads(capsys.readouterr()[0])
     assert status == 0 and res["certified"] and res["contains_kappa_circle"] is False
+
+
+def test_plot_certificate(cert):
+    from herdkit.certify import certificate_outline, largest_certified_ellipse, plot_certificate
+
+    ell = largest_certified_ellipse(SPIRAL, KAPPA)
+    E = certificate_outline(ell)
+    d = E - ell.center
+    q = np.einsum("ij,jk,ik->i", d, ell.A, d)  # (x - c)^T A (x - c) on the drawn boundary
+    assert np.allclose(q, 1.0, atol=1e-12) and np.array_equal(E[0], E[-1])
+    P = certificate_outline(cert)
+    assert np.array_equal(P[:-1], cert.vertices) and np.array_equal(P[0], P[-1])
+    ax = plot_certificate(cert, fill=True)
+    plot_certificate(ell, ax)
+    line = ax.lines[0]
+    assert np.array_equal(np.column_stack([line.get_xdata(), line.get_ydata()]), P)
+    assert "certified polygon" in line.get_label() and "certified ellipse" in ax.lines[2].get_label()
+    with pytest.raises(TypeError, match="cert"):
+        certificate_outline(object())

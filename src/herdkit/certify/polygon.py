@@ -607,7 +607,7 @@ class PolygonCertificate:
                 "contains_kappa_circle": (None if self.kappa is None else
                                           bool(self.certified and self.contains_kappa_circle)),
                 "polygon_area": self.area, "vertices": len(self.vertices),
-                "set": {"type": "polygon", "vertices": len(self.vertices)},
+                "set": {"type": "polygon", "vertices": [[float(u), float(v)] for u, v in self.vertices]},
                 "equilibrium": self.equilibrium.to_dict(), "seconds": self.seconds,
                 "model": self.model.to_dict(), "kappa": self.kappa, "dulac": self.dulac.text(),
                 "dulac_function": self.dulac.to_dict(),
