@@ -1,4 +1,4 @@
-"""Certificate files: an ellipse proof written out, and re-verified from the file alone.
+"""Certificate files: an ellipse or polygon proof written out, and re-verified from the file alone.
 
 A certificate is one JSON object in which every number is a ``float.hex`` string
 (exactly the double that was used, with no decimal rounding):
@@ -15,6 +15,12 @@ A certificate is one JSON object in which every number is a ``float.hex`` string
   [path, verdict, u_lo, u_hi, v_lo, v_hi, bound] per box (``box_columns`` names them);
 * ``summary``: decimal numbers for a reader (area, PI-ROA radius, versions); the check
   does not use them.
+
+A polygon certificate (``method`` "polygon", see :mod:`.polygon`) has instead ``set``
+``{"type": "polygon", "vertices": [...]}``, ``dulac`` (``{"function": "1"}``, or
+``{"function": "exp(phi)", "monomials": [[i, j], ...], "coefficients": [...]}`` for
+B = exp(Σ c u^i v^j)), ``edges`` as rows [edge, path, bound] and boxes whose verdicts are
+regular, equilibrium or outside; ``kappa`` is the spiral leader's κ (null for the circle law).
 
 :func:`check_certificate` trusts nothing but the model's formulas and Arb: it re-runs
 the Krawczyk test, recomputes the cover level, checks that the root contains the
