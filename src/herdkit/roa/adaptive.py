@@ -200,8 +200,9 @@ _RESULT_DTYPES = {"labels": np.int8, "times": np.float32, "status": np.int8, "n_
                   "integrated": np.bool_, "unresolved": np.bool_}
 RESULT_BYTES_PER_CELL = 16
 """Memory of an adaptive map per cell: int8 labels and status, float32 times, int32 work counters, two masks."""
-WINDOW_BYTES_PER_CELL = 140
-"""Working memory of the refinement per cell of a tile's window (measured peak, with the engine's share)."""
+WINDOW_BYTES_PER_CELL = 100
+"""Working memory of the refinement per cell of a tile's window (W1 at 16384²: a 6.1 GiB peak for the 4.3 GB
+map and 4609² windows, writing a Zarr store)."""
 DEFAULT_TILE = 4096
 """Cells per tile side: maps up to 4096² are refined whole, larger ones tile by tile."""
 HALO_BLOCKS = 4
