@@ -248,3 +248,48 @@ def test_cli_adaptive_store_resume_and_refusals(tmp_path, capsys):
     # a grid too large for brute force says to add --adaptive, before any work
     assert main(["basin", "--grid", "16384", "--no-progress"]) == 2
     assert "add --adaptive" in capsys.readouterr().err
+
+
+def test_brute_force_tiles_into_zarr_resume_to_hk_basin(tmp_path, monkeypatch):
+    import sys
+
+    from herdkit.roa import zarrstore as Z
+
+    B = sys.modules["herdkit.roa.basin"]  # (herdkit.roa.basin the attribute is the function)
+
+    kw = dict(grid=24, t_final=60.0)
+    ref = hk.basin(CIRCLE, "circle", **kw)
+    real = B.label_points
+    calls = []
+
+    def label(*a, **k):
+        calls.append(len(a[3]))
+        if len(calls) == 4:
+            raise KeyboardInterrupt
+        return real(*a, **k)
+
+    monkeypatch.setattr(B, "label_points", label)
+    store = tmp_path / "bf.zarr"
+    with pytest.raises(KeyboardInterrupt):
+        Z.basin_zarr(CIRCLE, "circle", store=store, tile=10, **kw)  # 3 × 3 tiles of at most 10²
+    assert calls == [100, 100, 40, 100]  # the first row of tiles (10, 10, 4 columns) finished, then interrupted
+    with pytest.raises(ValueError, match="unfinished map"):
+        load_basin(store)
+    calls.clear()
+    monkeypatch.setattr(B, "label_points", lambda *a, **k: (calls.append(len(a[3])), real(*a, **k))[1])
+    res = Z.basin_zarr(CIRCLE, "circle", store=store, tile=10, resume=True, **kw)
+    assert res.info["tiles_reused"] == 3 and sum(calls) == 24 * 24 - 240
+    for got in (res, load_basin(store)):  # the brute-force map exactly, dtypes included
+        _assert_same_map(ref, got, masks=False)
+    assert xr.open_zarr(store)["labels"].dtype == np.int8
+
+
+def test_cli_brute_force_store_zarr(tmp_path, capsys):
+    store = tmp_path / "bf.zarr"
+    base = ["basin", "--case", "circle", "--k1", "0", "--omega", "1", "--grid", "16", "--t-final", "60",
+            "--no-progress", "--json", "--store", str(store), "--tile", "8"]
+    assert main(base) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert load_basin(store).fraction == out["fraction"] == hk.basin(CIRCLE, "circle", grid=16, t_final=60.0).fraction
+    assert main(base + ["--processes", "2"]) == 2
+    assert "--processes" in capsys.readouterr().err

@@ -53,7 +53,9 @@ def register(sub) -> None:
                    help="boundary-adaptive refinement (herdkit.adaptive_basin): the same map, integrating mostly near "
                         "the boundary; --grid must be a power-of-two multiple (>= 2) of --coarse. Never the default "
                         "(brute force is the reference); a grid too large for brute force says to add it. With "
-                        "--store F.zarr the map is written tile by tile and --resume continues it")
+                        "--store F.zarr the map is written tile by tile and --resume continues it (without "
+                        "--adaptive, --store F.zarr does the same for the brute-force map, 1024-cell tiles unless "
+                        "--tile)")
     p.add_argument("--coarse", type=integer, default=None, metavar="N",
                    help="--adaptive: the coarse grid refinement starts from (default: --grid halved while even and "
                         ">= 128)")
@@ -132,6 +134,21 @@ def run(args: argparse.Namespace) -> int:
     n = args.grid
     args.kappa, args.psi0 = kappa, psi0
 
+    zarr_store = not args.adaptive and args.store is not None and args.store.suffix.lower() == ".zarr"
+    if zarr_store:  # brute-force tiles into a resumable Zarr store (herdkit.roa.zarrstore.basin_zarr)
+        from ..roa.zarrstore import DEFAULT_CHUNK, basin_zarr, check_store_path
+        from ..sweep import DEFAULT_TILE as SWEEP_TILE
+
+        if args.dask or args.scheduler or args.processes:
+            raise ValueError("`--store` F.zarr runs its tiles in this process; drop --processes/--dask/--scheduler "
+                             "(or give a folder store without .zarr).")
+        check_store_path(args.store, argument="--store", resume=args.resume)
+        res = basin_zarr(params, args.case, store=args.store, resume=args.resume,
+                         tile=DEFAULT_CHUNK if args.tile == SWEEP_TILE else args.tile, kappa=kappa, psi0=psi0, grid=n,
+                         extent=args.extent, t_final=args.t_final, rtol=args.rtol, atol=args.atol,
+                         settle_tol=args.settle_tol, collision_distance=args.collision_distance, workers=args.workers,
+                         progress=not args.no_progress)
+        return _finish(res, args, n)
     if wants_scale_out(args) and not args.adaptive:  # tiles on an executor and/or a resumable store (herdkit.sweep)
         res = run_basin_from_args(args, params, grid=n, extent=args.extent)
         return _finish(res, args, n)

@@ -24,7 +24,7 @@ writing into a store (:func:`herdkit.adaptive_basin` with ``store``) records eac
 after its bytes are on disk (Zarr's local store writes every key by temporary file and
 rename), so after an interruption the store holds exactly the recorded chunks, and
 ``resume`` computes the others again, together with any recorded chunk whose bytes no
-longer match their checksum.
+longer match their checksum. :func:`basin_zarr` does the same for the brute-force map.
 
 ``.npz`` (:meth:`herdkit.BasinResult.save`) stays the format of small maps; from
 :data:`ZARR_RECOMMENDED_CELLS` cells (2048², 4.2 million) on, Zarr is recommended: it
@@ -50,7 +50,7 @@ import numpy as np
 from .._io import check_path_name, current_command
 from .._version import __version__
 
-__all__ = ["save_basin_zarr", "load_basin", "save_basin", "ZarrMapWriter", "check_store_path", "ZARR_RECOMMENDED_CELLS",
+__all__ = ["save_basin_zarr", "load_basin", "save_basin", "basin_zarr", "ZarrMapWriter", "check_store_path", "ZARR_RECOMMENDED_CELLS",
            "DEFAULT_CHUNK", "STORE_KIND"]
 
 STORE_KIND = "herdkit-basin-map"
@@ -397,3 +397,78 @@ def load_basin(path: str | os.PathLike, *, verify: bool = True):
     arrays = {name: group[name][...] for name in (*meta["arrays"], "x", "y")}
     arrays = {name: a.astype(np.dtype(dtypes[name]), copy=False) if name in dtypes else a for name, a in arrays.items()}
     return _result_from(meta, arrays)
+
+
+def basin_zarr(params, case: str = "follower", *, store: str | os.PathLike, resume: bool = False,
+               tile: int = DEFAULT_CHUNK, kappa: float | None = None, psi0: float = 0.0, grid: int = 201,
+               extent: tuple[float, float, float, float] | None = None, t_final: float = 100.0,
+               rtol: float = 1e-8, atol: float = 1e-10, settle_tol: float | None = None,
+               collision_distance: float | None = None, workers: int | None = None, progress=None):
+    """:func:`herdkit.basin` tile by tile into the Zarr store ``store``, resumable.
+
+    The same arguments as :func:`herdkit.basin` (the same cells, the same computation per
+    cell, so the same map), plus ``store`` (a path ending in ``.zarr``), ``resume`` (continue
+    an interrupted store: tiles whose checksums verify are read back, the others computed)
+    and ``tile`` (cells per tile side, one chunk per tile). Returns the BasinResult.
+    """
+    import time
+
+    from .._progress import reporter
+    from ..engine.batch import available_workers
+    from ..model import as_model
+    from ..params import HerdingParams, check_collision_distance
+    from .basin import BasinResult, basin_setup, cell_centres, check_basin_arguments, label_points
+
+    params = HerdingParams() if params is None else params
+    n, ext, t_final, rtol, atol, kappa, psi0, tol = check_basin_arguments(
+        params, case, kappa=kappa, psi0=psi0, grid=grid, extent=extent, t_final=t_final, rtol=rtol, atol=atol,
+        settle_tol=settle_tol, collision_distance=collision_distance, workers=workers, progress=progress)
+    if isinstance(tile, bool) or not isinstance(tile, (int, np.integer)) or tile < 1:
+        raise ValueError(f"`tile` must be a positive integer (cells per tile side), got {tile!r}.")
+    tile = min(int(tile), n)
+    delta = check_collision_distance(params, collision_distance)
+    x, y = cell_centres(ext, n)
+    common = dict(t_final=t_final, rtol=rtol, atol=atol, settle_tol=tol, collision_distance=delta)
+    names = MAP_ARRAYS
+    dtypes = {"labels": np.int8, "times": np.float64, "status": np.int8, "n_steps": np.int64, "n_rhs": np.int64}
+    spec = {"result": "brute force", "params": params.to_dict() if isinstance(params, HerdingParams) else None,
+            "model": as_model(params).to_dict(), "case": case, "kappa": kappa, "psi0": psi0, "grid": n,
+            "extent": list(ext), "t_final": t_final, "rtol": float(rtol), "atol": float(atol), "settle_tol": tol,
+            "collision_distance": delta, "tile": tile}
+    writer = ZarrMapWriter.open(store, spec=spec, x=x, y=y, chunk=tile, names=names, resume=resume, dtypes=dtypes)
+    t0 = time.perf_counter()
+    setup = basin_setup(params, case, kappa=kappa, psi0=psi0, x=x[[0, -1]], y=y[[0, -1]], common=common)
+    out = {name: np.empty((n, n), dtype=np.int32 if name == "labels" else dtypes[name]) for name in names}
+    targets, reused = None, 0
+    with reporter(progress, total=n * n, unit="traj", desc=f"herdkit basin ({case})") as bar:
+        for a, r0 in enumerate(range(0, n, tile)):
+            for b, c0 in enumerate(range(0, n, tile)):
+                r1, c1 = min(n, r0 + tile), min(n, c0 + tile)
+                if writer.done((a, b)) is not None:
+                    arrays = writer.read((a, b), (r1 - r0, c1 - c0))
+                    reused += 1
+                    bar.update((r1 - r0) * (c1 - c0))
+                else:
+                    X, Y = np.meshgrid(x[c0:c1], y[r0:r1])
+                    res = label_points(params, case, setup, np.stack([X.ravel(), Y.ravel()], axis=-1),
+                                       dict(common, workers=workers, progress=bar.update))
+                    targets = res.targets
+                    arrays = {name: getattr(res, name).reshape(r1 - r0, c1 - c0) for name in names}
+                    writer.write((a, b), arrays, {})
+                for name in names:
+                    out[name][r0:r1, c0:c1] = arrays[name]
+    if case == "farthest":
+        eq_dicts = setup["equilibria"]
+    elif targets is not None:
+        eq_dicts = [t.to_dict() for t in targets]
+    else:  # every tile reused: the targets as the setup certified them
+        eq_dicts = setup["equilibria"]
+    info: dict[str, Any] = {"settle_tol": tol, "collision_distance": delta, "workers": workers or available_workers(),
+                            **setup["info"], "tile": tile, "store": str(writer.path), "tiles_reused": reused}
+    if setup["basin_note"]:
+        info["basin_note"] = setup["basin_note"]
+    result = BasinResult(case=case, params=params, kappa=kappa, psi0=psi0, extent=ext, x=x, y=y, **out,
+                         equilibria=eq_dicts, basin_label=setup["basin_label"], t_final=t_final, rtol=float(rtol),
+                         atol=float(atol), seconds=time.perf_counter() - t0, info=info)
+    writer.finish(dict(_metadata(result, None), dtypes={name: out[name].dtype.str for name in names}))
+    return result
