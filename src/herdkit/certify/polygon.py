@@ -634,8 +634,12 @@ class PolygonCertificate:
 def _krawczyk_box(model: Model, center: np.ndarray, half: float, kappa: float = 0.0) -> EquilibriumEnclosure | None:
     from .equilibrium import _newton
 
+    """The largest box of half-width ``half``, ``half``/2, ... about the Newton-refined centre that passes the
+    Krawczyk test and whose enclosure decides the kind (a wide enclosure may leave trace J's sign open: smaller
+    boxes are tried then); the last passing box when none decides, None when none passes."""
     x, Jm = _newton(model, kappa, np.asarray(center, float))
     Y = np.linalg.inv(Jm)
+    found = None
     while half > 1e-9:
         box = (float(x[0] - half), float(x[0] + half), float(x[1] - half), float(x[1] + half))
         ku, kv = krawczyk(model, kappa, box, Y)
@@ -643,10 +647,13 @@ def _krawczyk_box(model: Model, center: np.ndarray, half: float, kappa: float = 
             enc = hull_box(ku, kv)
             _, Jz = _arb.jacobian_enclosure(model, kappa, *box_arbs(enc))
             kind, tr, det = classify_jacobian(Jz)
-            return EquilibriumEnclosure(box, ((float(Y[0, 0]), float(Y[0, 1])), (float(Y[1, 0]), float(Y[1, 1]))),
-                                        enc, kind, (float_lower(tr), float_upper(tr)), (float_lower(det), float_upper(det)))
+            found = EquilibriumEnclosure(box, ((float(Y[0, 0]), float(Y[0, 1])), (float(Y[1, 0]), float(Y[1, 1]))),
+                                         enc, kind, (float_lower(tr), float_upper(tr)),
+                                         (float_lower(det), float_upper(det)))
+            if kind != "undecided":
+                return found
         half *= 0.5
-    return None
+    return found
 
 
 def root_box(vertices: np.ndarray) -> Box:
