@@ -77,7 +77,7 @@ EDGE_DEPTH = 16
 """Most bisections of one edge's parameter interval."""
 MAX_DEPTH = 40
 """Most bisections from the cover's root box to a box."""
-MAX_BOXES = 500_000
+MAX_BOXES = 200_000
 """Most boxes (edge pieces and cover boxes together) one proof examines."""
 
 COVER_VERDICTS = ("regular", "equilibrium", "outside")

@@ -45,9 +45,11 @@ def register(sub) -> None:
                    help=f"spiral law: kappa = r0(0), the evader's initial radius (default {DEFAULT_KAPPA:g}); the circle "
                         "law has none")
     p.add_argument("--max-boxes", type=positive_int, default=None, metavar="N",
-                   help="most boxes the proof examines (default 40000); the rest is reported undecided")
+                   help="most boxes the proof examines (default 40000 for an ellipse, 200000 for a polygon, edge "
+                        "pieces included); the rest is reported undecided")
     p.add_argument("--max-depth", type=positive_int, default=None, metavar="N",
-                   help="most bisections from the root square to a box, alternately in u and v (default 44)")
+                   help="most bisections from the root square to a box, alternately in u and v (default 44 for an "
+                        "ellipse, 40 for a polygon)")
     p.add_argument("--out", type=Path, default=None, metavar="CERT.json", help="write the certificate to this file")
     p.add_argument("--check", type=Path, default=None, metavar="CERT.json",
                    help="re-verify this certificate file from its content alone (the model is the file's)")
