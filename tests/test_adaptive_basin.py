@@ -37,8 +37,8 @@ def _same_as_brute_force(params, case, n, **kw):
 def test_follower_w1_equals_brute_force():
     ref, res = _same_as_brute_force(SPIRAL, "follower", 256, kappa=1.0, psi0=0.0, t_final=100.0)
     assert res.info["integrated_fraction"] < 0.4  # the spiral arms are thin: a quarter of the cells
-    # each cell is sampled with probability 2000 / 256^2 (the default verify_samples), only inferred cells count:
-    # binomial mean 2000 x the inferred share, within 5 standard deviations
+    # 2000 cells (the default verify_samples) drawn from the 256^2 without replacement, the inferred ones count:
+    # hypergeometric, mean 2000 x the inferred share, within 5 binomial standard deviations (a wider bound)
     mean = 2000 * (1 - res.info["integrated_fraction"])
     assert abs(res.info["random_samples"] - mean) < 5 * np.sqrt(mean)
     assert res.info["verified_samples"] >= res.info["random_samples"]
