@@ -5,7 +5,8 @@ W1: the follower basin S^i of the paper's Fig 3 (spiral law k=1, k1=1, R=2, ω=2
 
 Prints, measured in the same run:
 * W1 at 1024²: hk.basin (brute force) and hk.adaptive_basin, wall times and their ratio, the
-  share of cells the adaptive map integrated, and whether the two maps agree cell for cell;
+  share of cells the adaptive map integrated, and whether the two maps agree cell for cell; the
+  same adaptive map in 16 tiles (with their halo) against the whole one, cell for cell;
 * W1 at each ``--big`` size (default 4096; 16384 with ``--big 4096 16384``): hk.adaptive_basin
   alone, each in its own process so that its peak resident memory (ru_maxrss) is its own: wall
   time, peak RSS, trajectories integrated, the brute-force time estimated from the 1024² rate
@@ -104,8 +105,14 @@ def main() -> None:
     differ = int(np.sum(res.labels != ref.labels))
     print(f"W1 {n}^2: speed-up brute force / adaptive {t_ref / t_ad:.1f}x; cell-for-cell equal: "
           f"{'YES' if differ == 0 else 'NO'} ({differ} of {n * n} cells differ)")
+    t0 = time.perf_counter()
+    tiled = hk.adaptive_basin(P, "follower", grid=n, workers=args.workers, tile=n // 4, **KW)
+    t_tiled = time.perf_counter() - t0
+    seams = {k: int(np.sum(getattr(tiled, k) != getattr(res, k))) for k in ("labels", "integrated", "unresolved")}
+    print(f"W1 {n}^2 in 16 tiles of {n // 4}^2 (halo {tiled.info['halo']}): {t_tiled:.2f} s wall; equal to the whole "
+          f"map cell for cell: {'YES' if not any(seams.values()) else 'NO'} (cells differing: {seams})")
     per_cell = t_ref / (n * n)
-    del ref, res
+    del ref, res, tiled
     sys.stdout.flush()
 
     for m in args.big:
