@@ -160,7 +160,7 @@ class ZarrMapWriter:
         import zarr
 
         p = _check_store_path(path, argument)
-        digest = spec_digest(spec)
+        digest = spec_digest({**spec, "herdkit_version": __version__})  # another version's chunks are not reused
         if p.exists() and any(p.iterdir()):
             if not _is_herdkit_store(p):
                 raise ValueError(f"`{argument}` {str(p)!r} is a folder that holds no herdkit basin map; choose a new "
@@ -170,6 +170,8 @@ class ZarrMapWriter:
             if meta.get("hash") != digest:
                 old = meta.get("spec", {})
                 diff = sorted(k for k in set(old) | set(spec) if _jsonable(old.get(k)) != _jsonable(spec.get(k)))
+                if meta.get("version") != __version__:
+                    diff.append(f"herdkit version ({meta.get('version')} there, {__version__} here)")
                 raise ValueError(f"`{argument}` {str(p)!r} holds another map (it differs in {', '.join(diff) or 'its specification'}); "
                                  f"resuming needs the same arguments, so rerun with those or choose another path "
                                  f"(the store was left untouched).")
@@ -320,11 +322,16 @@ def save_basin_zarr(result, path: str | os.PathLike, *, chunk: int = DEFAULT_CHU
                 sl = (slice(a * chunk, (a + 1) * chunk), slice(b * chunk, (b + 1) * chunk))
                 writer.write((a, b), {name: getattr(result, name)[sl] for name in names}, {})
         writer.finish(meta)
-        old = None
-        if p.exists():
-            old = Path(tempfile.mkdtemp(dir=tmp, prefix="old-"))
-            os.replace(p, old / "map.zarr")
-        os.replace(target, p)
+        if p.exists():  # the previous map moves aside and comes back if the new one cannot take its place
+            old = Path(tempfile.mkdtemp(dir=tmp, prefix="old-")) / "map.zarr"
+            os.replace(p, old)
+            try:
+                os.replace(target, p)
+            except BaseException:
+                os.replace(old, p)
+                raise
+        else:
+            os.replace(target, p)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return p
