@@ -57,8 +57,8 @@ def register(sub) -> None:
                         "--adaptive, --store F.zarr does the same for the brute-force map, 1024-cell tiles unless "
                         "--tile)")
     p.add_argument("--coarse", type=integer, default=None, metavar="N",
-                   help="--adaptive: the coarse grid refinement starts from (default: --grid halved while even and "
-                        ">= 128)")
+                   help="--adaptive: the coarse grid refinement starts from (default: --grid halved while even, "
+                        ">= 128 and the stride grid / coarse <= 64)")
     p.add_argument("--metrics", action="store_true",
                    help="measure the map (herdkit.basin_metrics): fractions with standard errors, basin entropy S_b "
                         "and boundary basin entropy S_bb, the uncertainty exponent alpha and the box-counting "
