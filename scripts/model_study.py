@@ -263,7 +263,7 @@ At p = 2 this is the paper's model: r* = {p2['r']:.4f}, as in the paper's Fig 8(
 
 | ω | {" | ".join(limit_r)} |
 |---|{"---|" * len(limit_r)}
-""" + "\n".join(f"| {w:g} | " + " | ".join(f"{limit_r[k][i]:.4g}" for k in limit_r) + " |" for i, w in enumerate(omegas)) + f"""
+""" + "\n".join(f"| {w:g} | " + " | ".join(f"{limit_r[k][i]:.4g}" for k in limit_r) + " |" for i, w in enumerate(omegas)) + """
 
 ## Feedback from the evader that is farthest now
 
