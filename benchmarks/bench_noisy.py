@@ -3,8 +3,9 @@
 The paper's model (k = 1, ω = 2, R = 2, k1 = 1, the spiral law fed back from the initially
 farthest evader); each flock 100 evaders uniform in the disc of radius 0.5 (flock i from
 ``default_rng([0, i])``), a start from which the deterministic flock is herded; evader noise
-σ_e = 0.05; herded time with ε = 0.5 about the common equilibrium (at σ_e = 0.05 the farthest
-of 100 evaders stays about 0.3–0.45 from it).
+σ_e = 0.05; herded time with ε = 0.75 about the common equilibrium (at σ_e = 0.05 the farthest
+of 100 evaders stays about 0.3–0.45 from it, with excursions: at ε = 0.5 the last one is
+late in most runs).
 
 The scheme is ``weak2`` by default, the explicit weak order-2 scheme for additive noise
 (stochastic Heun, Kloeden & Platen 1992 eq. (15.1.1)) with three-point increments: the
@@ -26,6 +27,12 @@ time per evader-step (measured on 100 flocks, one worker, ``resource.getrusage``
 for its random numbers; SRA1's four normals add about 12 ns. So weak2 needs about
 100–120 core-seconds, 50–60 s on two idle cores, SRA1 about twice that. The wall time below
 is on the cores given; a shared machine slows it, and the script prints the CPU time too.
+
+Measured (2 cores, load 0.7 at the start): ``python benchmarks/bench_noisy.py --flocks 10000
+--reference 5`` — weak2, engine 56.0 s (5.6 ms per flock, 10.9 ns CPU per evader-step), all
+flocks herded within ε = 0.75 by t = 100, median T_h = 6.91; simulate_sde 1.44 s per flock, ratio
+257x. ``--flocks 1000 --reference 2 --scheme sra1``: 14.3 s for 1000 flocks (28.0 ns per
+evader-step, so about 143 s for 10⁴), 0.999 herded, median T_h = 6.84; ratio 107x.
 
 The reference path, ``herdkit.stochastic.simulate_sde`` (NumPy, one flock at a time, the
 same scheme and the same random numbers), runs on the first ``--reference`` flocks in the
@@ -55,7 +62,7 @@ P = hk.HerdingParams(k=1.0, omega=2.0, R=2.0, k1=1.0)
 N_EVADERS = 100
 T_FINAL = 100.0
 NOISE = Disturbance(noise=0.05)
-EPSILON = 0.5
+EPSILON = 0.75
 RADIUS = 0.5
 
 
