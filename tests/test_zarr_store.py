@@ -118,6 +118,21 @@ def test_an_altered_chunk_is_detected_on_load(tmp_path, w1_64):
         load_basin(path)
 
 
+def test_a_chunk_without_a_record_is_refused_on_load(tmp_path, w1_64):
+    # a chunk whose record and files are gone reads back as Zarr's fill value 0, i.e. equilibrium 0 (the basin):
+    # a complete store must hold a record for each of its 2 × 2 chunks (64 cells, chunks of 32)
+    path = save_basin_zarr(w1_64, tmp_path / "w1.zarr", chunk=32)
+    group = zarr.open_group(str(path), mode="r+")
+    records = dict(group.attrs["herdkit_chunks"])
+    del records["0.1"]
+    group.attrs["herdkit_chunks"] = records
+    for name in group.attrs["herdkit"]["arrays"]:
+        (path / name / "c" / "0" / "1").unlink(missing_ok=True)  # an all-False mask chunk has no file
+    zarr.consolidate_metadata(str(path))
+    with pytest.raises(ValueError, match=r"chunk\(s\) 0\.1 do not match their SHA-256 checksum or have none"):
+        load_basin(path)
+
+
 def test_an_interrupted_save_leaves_nothing(tmp_path, w1_64, monkeypatch):
     real = ZarrMapWriter.write
     calls = []

@@ -225,9 +225,14 @@ class ZarrMapWriter:
         return rec
 
     def corrupt(self) -> list[str]:
-        """Chunks (``"a.b"`` or an array name) whose bytes do not match their recorded SHA-256."""
+        """Chunks (``"a.b"`` or an array name) whose bytes do not match their recorded SHA-256, or that have no
+        record (a chunk without one would read back as the fill value, label 0)."""
         bad = []
-        for k, rec in self.records().items():
+        n_r, n_c = self.group[self.names[0]].shape
+        records = self.records()
+        bad += [f"{a}.{b}" for a in range(-(-n_r // self.chunk)) for b in range(-(-n_c // self.chunk))
+                if f"{a}.{b}" not in records]
+        for k, rec in records.items():
             key = tuple(int(v) for v in k.split("."))
             if any(self._digest(name, key) != rec["sha256"].get(name) for name in self.names):
                 bad.append(k)
@@ -399,7 +404,7 @@ def load_basin(path: str | os.PathLike, *, verify: bool = True):
         bad = ZarrMapWriter(p, group, int(meta["chunk"]), tuple(meta["arrays"])).corrupt()
         if bad:
             raise ValueError(f"`path` {str(p)!r}: chunk(s) {', '.join(bad[:8])} do not match their SHA-256 checksum "
-                             f"(altered on disk); rerun with resume (--resume) to recompute them.")
+                             f"or have none (altered on disk); rerun with resume (--resume) to recompute them.")
     dtypes = meta.get("dtypes") or {}
     arrays = {name: group[name][...] for name in (*meta["arrays"], "x", "y")}
     arrays = {name: a.astype(np.dtype(dtypes[name]), copy=False) if name in dtypes else a for name, a in arrays.items()}
