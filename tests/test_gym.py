@@ -357,6 +357,8 @@ def one_sentence(exc):
     ({"spawn_radius": 2.0}, ValueError, "`spawn_radius`"),
     ({"tolerance": 1.0}, ValueError, "`tolerance`"),
     ({"collision_distance": 1.5}, ValueError, "`collision_distance`"),
+    # the default delta = 1e-3 R = 0.002 exceeds R - spawn_radius = 1e-4: a random flock could start collided
+    ({"spawn_radius": 1.9999}, ValueError, "`spawn_radius`"),
     ({"collision_penalty": -1.0}, ValueError, "`collision_penalty`"),
     ({"escape_radius": 1.5}, ValueError, "`escape_radius`"),
     ({"reward": "sum"}, ValueError, "`reward`"),
@@ -399,7 +401,7 @@ def test_actions_and_observations_that_do_not_fit_are_refused():
     env = gymnasium.make(ID, n_evaders=3)
     obs, _ = env.reset(seed=0)
     for action, fragment in (([1.0, 2.0, 3.0], "shape (2,)"), ([9.0, 0.0], "outside the action space"),
-                             ([np.nan, 0.0], "outside the action space")):
+                             ([np.nan, 0.0], "must be finite"), ([0.0, -np.inf], "must be finite")):
         with pytest.raises(ValueError) as exc:
             env.step(np.array(action))
         assert fragment in one_sentence(exc)
@@ -418,6 +420,13 @@ def test_actions_and_observations_that_do_not_fit_are_refused():
     with pytest.raises(ValueError) as exc:
         vec.step(np.zeros((3, 2)))
     assert "`actions`" in one_sentence(exc)
+    with pytest.raises(ValueError) as exc:  # ClipAction leaves a NaN a NaN: not "outside the action space"
+        vec.step(np.array([[0.0, 0.0], [np.nan, 1.0]]))
+    assert "`actions[1]`" in one_sentence(exc) and "must be finite" in str(exc.value)
+    for flocks in ([[["a", "b"]] * 3] * 2, [[[0.1, 0.1]] * 3, [[0.2]] * 3]):  # not numbers; ragged
+        with pytest.raises(TypeError) as exc:
+            vec.reset(options={"evaders": flocks})
+        assert "`evaders`" in one_sentence(exc)
     with pytest.raises(ValueError) as exc:
         hg.HerdingVectorEnv(0)
     assert "`num_envs`" in one_sentence(exc)

@@ -117,9 +117,10 @@ class HerdingConfig:
             delta = model.default_collision_distance()
         else:
             delta = positive("collision_distance", collision_distance)
-            if delta >= R - spawn:
-                raise ValueError(f"`collision_distance` = {delta:g} must be smaller than R - `spawn_radius` = "
-                                 f"{R - spawn:g}, the least distance between the pursuer's start and the flock.")
+        if delta >= R - spawn:  # the default δ too: a random flock could start collided
+            raise ValueError(f"`collision_distance` = {delta:g} must be smaller than R - `spawn_radius` = "
+                             f"{R - spawn:g}, the least distance between the pursuer's start and the flock; give a "
+                             f"smaller `spawn_radius` or `collision_distance`.")
         penalty = 10.0 * spawn if collision_penalty is None else nonnegative("collision_penalty", collision_penalty)
         esc = model.default_escape_radius(spawn) if escape_radius is None else positive("escape_radius", escape_radius)
         if esc <= R:
@@ -212,6 +213,9 @@ class HerdingConfig:
             raise TypeError(f"`{name}` must be the pursuer's velocity (v_x, v_y), an array of 2 numbers.") from None
         if a.shape != (2,):
             raise ValueError(f"`{name}` must have shape (2,) (the pursuer's velocity), got shape {a.shape}.")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"`{name}` = {a.tolist()} must be finite (the pursuer's velocity); clipping does not "
+                             f"repair a NaN or infinite action, so check what produced it.")
         v = self.max_speed
         if not (abs(a[0]) <= v and abs(a[1]) <= v):
             raise ValueError(f"`{name}` = {a.tolist()} lies outside the action space [-{v:g}, {v:g}]^2 (`max_speed`); "

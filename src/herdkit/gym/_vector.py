@@ -164,7 +164,11 @@ class HerdingVectorEnv(VectorEnv):
         given = options.get("evaders")
         if given is None:
             return None
-        arr = np.asarray(given, dtype=float) if not isinstance(given, np.ndarray) else given
+        try:
+            arr = np.asarray(given, dtype=float) if not isinstance(given, np.ndarray) else given
+        except (TypeError, ValueError):
+            raise TypeError("`evaders` must be an array of (x, y) positions of shape (n, 2) or (num_envs, n, "
+                            "2).") from None
         if arr.ndim == 3:
             if arr.shape[0] != self.num_envs:
                 raise ValueError(f"`evaders` gives {arr.shape[0]} flocks but there are `num_envs` = {self.num_envs} "
@@ -180,6 +184,11 @@ class HerdingVectorEnv(VectorEnv):
             raise TypeError("`actions` must be an array of the pursuers' velocities, shape (num_envs, 2).") from None
         if a.shape != (self.num_envs, 2):
             raise ValueError(f"`actions` must have shape (num_envs, 2) = ({self.num_envs}, 2), got shape {a.shape}.")
+        bad = active & ~np.all(np.isfinite(a), axis=1)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(f"`actions[{i}]` = {a[i].tolist()} must be finite (the pursuer's velocity); clipping "
+                             f"does not repair a NaN or infinite action, so check what produced it.")
         v = self.config.max_speed
         bad = active & ~np.all(np.abs(a) <= v, axis=1)
         if bad.any():
