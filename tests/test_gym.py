@@ -279,6 +279,17 @@ def test_the_baseline_scales_a_velocity_beyond_the_bound_keeping_its_direction()
     np.testing.assert_allclose(a, wanted / np.max(np.abs(wanted)), rtol=1e-13)
 
 
+def test_the_baseline_heads_out_along_the_laws_ray_where_its_radius_overflows():
+    env = hg.HerdingEnv(n_evaders=2, escape_radius=1e4)
+    obs, _ = env.reset(seed=0)
+    obs[0] = 800.0  # r0 - kappa > 709: R e^{k1 (r0 - kappa)} overflows to inf (it returned [nan, nan] before)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        a = hg.SpiralPolicy(env)(obs)
+    # the law's point lies out along the ray at omega (t + dt) = 0.1: full speed 8 in the direction (cos 0.1, sin 0.1)
+    np.testing.assert_allclose(a, [8.0, 8.0 * math.tan(0.1)], rtol=1e-13)
+
+
 # ------------------------------------------------------------------ the vector form
 
 

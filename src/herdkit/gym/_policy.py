@@ -124,11 +124,17 @@ class SpiralPolicy:
             r0 = np.take_along_axis(radii, np.asarray(leader).reshape(radii.shape[:-1] + (1,)), axis=-1)[..., 0]
         rp = c.model.pursuer_radius(r0, kappa)
         angle = c.model.omega * (time + c.dt)
-        aim = np.stack([rp * np.cos(angle), rp * np.sin(angle)], axis=-1)
-        velocity = (aim - pursuer) / c.dt
-        largest = np.max(np.abs(velocity), axis=-1, keepdims=True)
-        scale = np.where(largest > c.max_speed, c.max_speed / np.where(largest > 0.0, largest, 1.0), 1.0)
-        return np.clip(velocity * scale, -c.max_speed, c.max_speed)  # the clip only removes rounding
+        ray = np.stack([np.cos(angle), np.sin(angle)], axis=-1)
+        with np.errstate(over="ignore", invalid="ignore"):
+            aim = rp[..., None] * ray
+            diff = aim - pursuer
+        # a law's radius beyond double precision (e^{k1 (r0 - κ)} overflows once r0 - κ > 709 / k1) lies out
+        # along the ray at the law's angle: the direction from the pursuer to it is the ray's
+        diff = np.where(np.all(np.isfinite(diff), axis=-1, keepdims=True), diff, ray)
+        largest = np.max(np.abs(diff), axis=-1, keepdims=True)
+        over = largest > c.max_speed * c.dt  # the velocity diff / dt would leave the box: scaled down to it
+        velocity = np.where(over, diff / np.where(largest > 0.0, largest, 1.0) * c.max_speed, diff / c.dt)
+        return np.clip(velocity, -c.max_speed, c.max_speed)  # the clip only removes rounding
 
 
 def spiral_policy(env: Any, *, feedback: str = "farthest") -> SpiralPolicy:
