@@ -220,4 +220,10 @@ def test_tile_checks():
         check_tiles(1024, 64, tile=128, halo=8)
     with pytest.raises(ValueError, match="`grid` = 32768 would need about"):
         check_tiles(32768, 512)
+    # 32768² at 16 bytes per cell is 16 GiB, twice the 8 GiB bound: a smaller tile cannot help, so none is suggested
+    with pytest.raises(ValueError, match=r"use a smaller grid \(the map alone exceeds it, whatever the tiles\)\.$"):
+        check_tiles(32768, 512)
+    # 20480²: the map is 6.25 GiB, a 20480² window (tile = grid) at 100 bytes per cell is not: a smaller tile helps
+    with pytest.raises(ValueError, match=r"use a smaller grid or `tile`\.$"):
+        check_tiles(20480, 320, tile=20480)
     assert check_adaptive_grid(16384) == (16384, 256) and check_adaptive_grid(4096) == (4096, 64)

@@ -263,6 +263,11 @@ def test_cli_adaptive_store_resume_and_refusals(tmp_path, capsys):
     # a grid too large for brute force says to add --adaptive, before any work
     assert main(["basin", "--grid", "16384", "--no-progress"]) == 2
     assert "add --adaptive" in capsys.readouterr().err
+    # 20480² adaptive: 6.25 GiB of map + a 4609² window at 100 bytes per cell > 8 GiB; --tile is refused with
+    # --adaptive, so the refusal does not suggest it
+    assert main(["basin", "--adaptive", "--grid", "20480", "--coarse", "320", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "would need about 8.2 GiB" in err and "--tile" not in err and "Traceback" not in err
 
 
 def test_brute_force_tiles_into_zarr_resume_to_hk_basin(tmp_path, monkeypatch):

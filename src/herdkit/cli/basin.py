@@ -115,7 +115,10 @@ def run(args: argparse.Namespace) -> int:
         from ..roa.adaptive import check_adaptive_grid, check_tiles
         from ..roa.zarrstore import check_store_path
 
-        check_tiles(*check_adaptive_grid(args.grid, args.coarse))
+        try:
+            check_tiles(*check_adaptive_grid(args.grid, args.coarse))
+        except ValueError as exc:  # --tile is refused with --adaptive: the advice is the grid only
+            raise ValueError(str(exc).replace(" or `tile`.", " (--adaptive picks its own tiles).")) from None
         if args.store is not None:
             check_store_path(args.store, argument="--store", resume=args.resume)
     if args.out is not None and args.out.suffix.lower() == ".zarr":

@@ -231,7 +231,9 @@ def check_tiles(n: int, coarse: int, tile: Any = None, halo: Any = None) -> tupl
     if need > MAX_MEMORY:
         raise ValueError(f"`grid` = {n} would need about {need / 1024**3:.1f} GiB (the map at {RESULT_BYTES_PER_CELL} "
                          f"bytes per cell and a {window}² tile window), more than the {MAX_MEMORY / 1024**3:.0f} GiB "
-                         f"allowed; use a smaller grid or `tile`.")
+                         f"allowed; use a smaller grid"
+                         + (" or `tile`." if n * n * RESULT_BYTES_PER_CELL <= MAX_MEMORY else
+                            " (the map alone exceeds it, whatever the tiles)."))
     return tile, halo
 
 
