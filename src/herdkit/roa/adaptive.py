@@ -293,7 +293,8 @@ def adaptive_basin(
         up to N = 4096, tiles of 4096 beyond.
     halo : int, optional
         Cells each side of a tile refined with it and then dropped (a multiple of the
-        coarse stride; default 4 strides), so the tile's cells get the whole map's answer.
+        coarse stride; default 4 strides), so that the refinement rule reaches a tile's cells as in
+        the whole map (a chain of verification rounds can reach further: see the large-maps guide).
     store : path ending in .zarr, optional
         Write the map tile by tile into this Zarr store (see
         :mod:`herdkit.roa.zarrstore`); an interrupted run leaves an unfinished store that
