@@ -365,6 +365,11 @@ def one_sentence(exc):
     ({"max_steps": 10**15}, ValueError, "`max_steps`"),
     ({"max_speed": -1.0}, ValueError, "`max_speed`"),
     ({"max_speed": 1e300}, ValueError, "`max_speed`"),
+    # squared speeds and distances beyond 1e300 overflow (accepted before: with R = 1e160 every step ended "failed",
+    # so did an action beyond 1.3e154; a larger escape radius let an evader reach distances whose squares overflow)
+    ({"max_speed": 1e300, "dt": 1e-300}, ValueError, "`max_speed`"),
+    ({"escape_radius": 1e200}, ValueError, "`escape_radius`"),
+    ({"model": Model(pursuer=Pursuer(R=1e160))}, ValueError, "`escape_radius`"),
     ({"spawn_radius": 2.0}, ValueError, "`spawn_radius`"),
     ({"tolerance": 1.0}, ValueError, "`tolerance`"),
     ({"collision_distance": 1.5}, ValueError, "`collision_distance`"),

@@ -55,6 +55,8 @@ pursuer circling at its starting radius R (the spiral law of the default flock n
 MAX_DISPLACEMENT = 0.1
 """η: no RK4 piece moves an evader by more than η times its distance to the pursuer (or to its nearest
 interacting evader) plus the pursuer's own travel; substeps are cut finer where they would."""
+MAX_SCALE = 1e150
+"""Largest ``escape_radius`` and ``max_speed``: the step squares distances and speeds, which must stay finite."""
 MAX_PIECES = 100_000
 """RK4 pieces one action may take before its step is given up (outcome ``"failed"``)."""
 MAX_EVADERS = 100_000
@@ -126,6 +128,14 @@ class HerdingConfig:
         if esc <= R:
             raise ValueError(f"`escape_radius` = {esc:g} must exceed the pursuer's starting radius R = {R:g} (and "
                              f"`spawn_radius`).")
+        # the step works with squared distances and speeds: beyond 1e150 they overflow and every step would fail
+        if esc > MAX_SCALE:
+            raise ValueError(f"`escape_radius` = {esc:g} is beyond the {MAX_SCALE:g} whose squares the environment's "
+                             f"step resolves (its default is 10 max(R, `spawn_radius`)); give a smaller "
+                             f"`escape_radius` or a model with a smaller R.")
+        if max_speed > MAX_SCALE:
+            raise ValueError(f"`max_speed` = {max_speed:g} is beyond the {MAX_SCALE:g} whose squares the environment's "
+                             f"step resolves; give a smaller `max_speed`.")
         if dt * max_speed >= esc:
             raise ValueError(f"`dt` * `max_speed` = {dt * max_speed:g} must be smaller than `escape_radius` = {esc:g} "
                              f"(one action may not carry the pursuer out of the region); give a smaller `dt`.")
