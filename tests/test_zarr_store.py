@@ -313,3 +313,18 @@ def test_cli_brute_force_store_zarr(tmp_path, capsys):
     assert load_basin(store).fraction == out["fraction"] == hk.basin(CIRCLE, "circle", grid=16, t_final=60.0).fraction
     assert main(base + ["--processes", "2"]) == 2
     assert "--processes" in capsys.readouterr().err
+
+
+def test_extreme_chunk_and_bad_paths_are_refused_or_handled(tmp_path):
+    ref = hk.basin(CIRCLE, "circle", grid=12, t_final=60.0)
+    # a chunk far beyond the 12-cell map (10^12 cells a side would be a 10^24-cell chunk): one 12 × 12 chunk
+    path = save_basin_zarr(ref, tmp_path / "big.zarr", chunk=10**12)
+    assert zarr.open_array(str(path / "labels"), mode="r").chunks == (12, 12)
+    np.testing.assert_array_equal(load_basin(path).labels, ref.labels)
+    # a path that is no saved map, or no path at all: one sentence naming the argument
+    other = tmp_path / "notes.txt"
+    other.write_text("not a map")
+    with pytest.raises(ValueError, match=r"`path` must end in \.npz or \.zarr"):
+        load_basin(other)
+    with pytest.raises(TypeError, match="`store` must be a path ending in .zarr"):
+        hk.adaptive_basin(CIRCLE, "circle", grid=16, coarse=8, t_final=60.0, store=5)

@@ -107,6 +107,8 @@ def _is_herdkit_store(path: Path) -> bool:
 
 
 def _check_store_path(path: str | os.PathLike, argument: str) -> Path:
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"`{argument}` must be a path ending in .zarr (a Zarr store folder), got {type(path).__name__}.")
     p = check_path_name(path, argument=argument)
     if p.suffix.lower() != ".zarr":
         raise ValueError(f"`{argument}` must end in .zarr (a Zarr store folder), got {str(p)!r}.")
@@ -292,7 +294,7 @@ def save_basin_zarr(result, path: str | os.PathLike, *, chunk: int = DEFAULT_CHU
         Written into a temporary folder beside it and renamed into place once complete;
         an existing herdkit map there is replaced, any other existing folder refused.
     chunk : int
-        Cells per chunk side.
+        Cells per chunk side; a value beyond the map's larger side stores the map as one chunk of that side.
     times : bool
         Store the decision times (float32); without them :func:`load_basin` gives NaN.
     command : str, optional
@@ -311,6 +313,7 @@ def save_basin_zarr(result, path: str | os.PathLike, *, chunk: int = DEFAULT_CHU
     adaptive = getattr(result, "integrated", None) is not None
     names = tuple(n for n in MAP_ARRAYS if times or n != "times") + (ADAPTIVE_ARRAYS if adaptive else ())
     n_r, n_c = result.labels.shape
+    chunk = min(int(chunk), max(n_r, n_c, 1))  # one chunk holds the whole map (a larger one only pads it)
     lo, hi = (int(result.labels.min()), int(result.labels.max())) if result.labels.size else (0, 0)
     if lo < -128 or hi > 127:
         raise ValueError(f"`result` has labels from {lo} to {hi}; a Zarr map stores labels as int8 (-128..127).")
@@ -383,7 +386,11 @@ def load_basin(path: str | os.PathLike, *, verify: bool = True):
     (ValueError naming the damaged chunks otherwise). An ``.npz`` of an adaptive map gives an
     :class:`herdkit.AdaptiveBasinResult` with its ``integrated`` and ``unresolved`` masks.
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"`path` must be a file name ending in .npz or .zarr, got {type(path).__name__}.")
     p = Path(path)
+    if p.suffix.lower() not in (".npz", ".zarr"):
+        raise ValueError(f"`path` must end in .npz or .zarr (a saved basin map), got {str(p)!r}.")
     if p.suffix.lower() != ".zarr":
         from .._io import load_npz_with_sidecar
 
