@@ -51,7 +51,9 @@ class SpiralPolicy:
     (x* − x_p)/dt that reaches it at the end of the step (the pursuer moves linearly
     between the law's samples). A velocity outside the action bound [−v, v]² is scaled
     down to it, keeping its direction (so the pursuer then lags the law; said here,
-    not hidden: it happens only when the law is faster than ``max_speed``).
+    not hidden: it happens only when the law is faster than ``max_speed``). Where the law's
+    radius overflows double precision (r0 − κ beyond 709 / k1) its point lies out along the
+    ray at angle ω(t + dt), and the policy heads that way at full speed.
 
     Parameters
     ----------
