@@ -328,3 +328,15 @@ def test_extreme_chunk_and_bad_paths_are_refused_or_handled(tmp_path):
         load_basin(other)
     with pytest.raises(TypeError, match="`store` must be a path ending in .zarr"):
         hk.adaptive_basin(CIRCLE, "circle", grid=16, coarse=8, t_final=60.0, store=5)
+
+
+def test_altered_metadata_is_refused_on_load(tmp_path, w1_64):
+    path = save_basin_zarr(w1_64, tmp_path / "w1.zarr", chunk=32)
+    assert load_basin(path).extent == EXTENT
+    root = path / "zarr.json"
+    meta = json.loads(root.read_text())
+    assert meta["attributes"]["herdkit"]["extent"] == list(EXTENT)
+    meta["attributes"]["herdkit"]["extent"] = [-2.0, 2.0, -1.5, 2.25]  # one number of what the map is, edited
+    root.write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match=r"herdkit metadata \(zarr.json\) does not match its SHA-256"):
+        load_basin(path)

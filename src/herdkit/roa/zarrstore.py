@@ -19,7 +19,8 @@ x and y (the cell centres ``xmin + (j + 1/2)(xmax - xmin)/N``).
 
 Completion and integrity: a store is a finished map only once ``herdkit.complete`` is
 true, which is written last; :func:`load_basin` refuses an incomplete store (an
-interrupted run) and verifies every chunk's bytes against its recorded SHA-256. A run
+interrupted run) and verifies every chunk's bytes against its recorded SHA-256 (every
+chunk must have a record) and the ``herdkit`` attribute against its own SHA-256. A run
 writing into a store (:func:`herdkit.adaptive_basin` with ``store``) records each chunk
 after its bytes are on disk (Zarr's local store writes every key by temporary file and
 rename), so after an interruption the store holds exactly the recorded chunks, and
@@ -266,6 +267,8 @@ class ZarrMapWriter:
         meta.update(_jsonable(dict(metadata)))
         meta["coordinates_sha256"] = {name: self._digest(name, (0,)) for name in ("x", "y")}
         meta["complete"] = True
+        meta.pop("metadata_sha256", None)
+        meta["metadata_sha256"] = spec_digest(meta)  # what the map is (extent, labels' meaning, ...), checked on load
         self.group.attrs["herdkit"] = meta
         _consolidate(self.path)
         return self.path
@@ -408,6 +411,10 @@ def load_basin(path: str | os.PathLike, *, verify: bool = True):
         raise ValueError(f"`path` {str(p)!r} is an unfinished map ({len(group.attrs.get('herdkit_chunks', {}))} "
                          f"chunks written): rerun the command that made it with resume (--resume) to finish it.")
     if verify:
+        recorded = meta.get("metadata_sha256")
+        if recorded is not None and recorded != spec_digest({k: v for k, v in meta.items() if k != "metadata_sha256"}):
+            raise ValueError(f"`path` {str(p)!r}: its herdkit metadata (zarr.json) does not match its SHA-256 "
+                             f"checksum (altered on disk); recompute the map or save it again.")
         bad = ZarrMapWriter(p, group, int(meta["chunk"]), tuple(meta["arrays"])).corrupt()
         if bad:
             raise ValueError(f"`path` {str(p)!r}: chunk(s) {', '.join(bad[:8])} do not match their SHA-256 checksum "
