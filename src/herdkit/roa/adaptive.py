@@ -101,7 +101,8 @@ def check_adaptive_grid(grid: Any, coarse: Any = None) -> tuple[int, int]:
     """``(N, coarse)`` validated: N = coarse · 2^m with m ≥ 1 and coarse ≥ 2 (one sentence otherwise).
 
     ``coarse`` None: halve N while it stays even and ≥ 2 · 64 and the stride N / coarse stays ≤ 64,
-    i.e. the coarse grid is 64…127 cells up to N = 8192, N / 64 beyond (or N / 2 for a smaller even N).
+    e.g. 64 cells for N = 128 … 4096 a power of two, 128 for 8192, N / 64 beyond; an N with few factors of two
+    stops at the first odd value (N = 6000: 375, a stride of 16); N / 2 for an even N below 128.
     """
     n = integer("grid", grid, minimum=2, what=" (an N×N grid of cells)")
     if coarse is None:
@@ -273,7 +274,8 @@ def adaptive_basin(
     coarse : int, optional
         The coarse grid the refinement starts from (its lattice is a subsample of the
         final cell centres); default: N halved while even, ≥ 128 and the stride N / coarse
-        stays ≤ 64 (64…127 cells up to N = 8192; a stride of 64 beyond).
+        stays ≤ 64 (for N a power of two: 64 cells up to N = 4096, 128 at 8192, a stride of 64
+        beyond; N = 6000 gives 375).
     verify_samples : int
         The random verification sample: this many cells of the map, drawn without
         replacement (seeded by ``seed``, the same cells whatever the tiling); those that
