@@ -60,7 +60,9 @@ class SpiralPolicy:
     env : gymnasium.Env or gymnasium.vector.VectorEnv
         A ``herdkit/Herding-v0`` environment (wrapped or not), its
         :class:`~herdkit.gym.HerdingVectorEnv`, or a Sync/Async vector of it. R, ω and
-        k1 are its model's pursuer parameters.
+        k1 are its model's pursuer parameters. Its actions are velocities of the
+        unwrapped environment: under an action wrapper such as ``RescaleAction`` step
+        ``env.unwrapped`` with them (the wrapper would rescale them a second time).
     feedback : {"farthest", "initial-farthest"}
         r0: the largest radius of the evaders now (default), or the radius of the
         evader that was farthest at the reset (the paper's leader, evader 0).
