@@ -399,6 +399,10 @@ def test_settings_validation_names_the_setting():
         Settings(grid=129)
     with pytest.raises(ValueError, match="`law` must be one of"):
         Settings(law="custom")
+    # the browser holds numbers as doubles: 2^53 + 1 would show (and come back) as 2^53 (accepted before)
+    Settings(seed=2**53 - 1)
+    with pytest.raises(ValueError, match="`seed` must be at most 9007199254740991"):
+        Settings(seed=2**53 + 1)
     with pytest.raises(ValueError, match="`omega` must be positive"):
         Settings(omega=float("nan"))
     t0 = time.perf_counter()

@@ -75,7 +75,8 @@ class Settings:
         if self.law not in _LAW_CLASSES:
             raise ValueError(f"`law` must be one of {', '.join(LAW_NAMES)}, got {self.law!r}.")
         integer("evaders", self.evaders, minimum=1, maximum=LIMITS["evaders"], what=" (the flock's size in the app)")
-        integer("seed", self.seed, minimum=0)
+        integer("seed", self.seed, minimum=0, maximum=2**53 - 1, what=" (the page's seed box holds integers up to 2^53 "
+                "- 1 exactly)")
         integer("grid", self.grid, minimum=MIN_GRID, maximum=LIMITS["grid"], what=" (the basin map's N×N cells)")
         if self.t_final > LIMITS["t_final"]:
             raise ValueError(f"`t_final` must be at most {LIMITS['t_final']:g} in the app (each change reruns the "
