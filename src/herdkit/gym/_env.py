@@ -300,6 +300,9 @@ class HerdingEnv(gymnasium.Env):
     max_speed : float, optional
         The action bound v: each velocity component lies in [−v, v]. Default the
         model's pursuer speed limit, or 2 ω R without one (8 for the paper's example).
+        The box bounds the components, not the speed: a diagonal action moves the
+        pursuer at up to √2 v, beyond a model's speed limit v (give
+        ``max_speed=limit / 2**0.5`` to keep every action within it).
     spawn_radius : float, optional
         Evaders start uniform in the disc of this radius about the target (default
         κ = 1, :data:`herdkit.params.DEFAULT_KAPPA`); below R.
