@@ -255,6 +255,7 @@ def test_cli_adaptive_store_resume_and_refusals(tmp_path, capsys):
     assert main(base + ["--store", str(store), "--resume"]) == 0  # nothing to recompute
     assert json.loads(capsys.readouterr().out)["fraction"] == first["fraction"] == load_basin(store).fraction
     for extra, words in ((["--processes", "2"], "--processes"), (["--tile", "16"], "--tile"),
+                         (["--tile", "128"], "--tile"),  # the sweep's default value, given: refused as well
                          (["--resume"], "--store F.zarr"), (["--out", str(tmp_path / "m.txt")], ".npz or .zarr"),
                          (["--store", str(tmp_path / "d")], ".zarr")):
         assert main(base + extra) == 2, extra
@@ -313,6 +314,12 @@ def test_cli_brute_force_store_zarr(tmp_path, capsys):
     assert load_basin(store).fraction == out["fraction"] == hk.basin(CIRCLE, "circle", grid=16, t_final=60.0).fraction
     assert main(base + ["--processes", "2"]) == 2
     assert "--processes" in capsys.readouterr().err
+    # an explicit --tile equal to the sweep's default 128 is used (it was taken for "not given": 1024-cell tiles)
+    big = ["basin", "--case", "circle", "--k1", "0", "--omega", "1", "--grid", "256", "--t-final", "1",
+           "--no-progress", "--json", "--store", str(tmp_path / "t128.zarr"), "--tile", "128"]
+    assert main(big) == 0
+    capsys.readouterr()
+    assert zarr.open_array(str(tmp_path / "t128.zarr" / "labels"), mode="r").chunks == (128, 128)
 
 
 def test_extreme_chunk_and_bad_paths_are_refused_or_handled(tmp_path):

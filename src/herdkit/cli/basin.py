@@ -68,7 +68,8 @@ def register(sub) -> None:
     from .sweep import add_basin_scale_arguments  # --processes/--dask/--scheduler/--store/--resume/--tile
 
     add_basin_scale_arguments(p)
-    p.set_defaults(run=run)
+    # --tile given or not (None): its sweep default (128) must not stand for "not given" (an explicit 128 was ignored)
+    p.set_defaults(run=run, tile=None)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -105,9 +106,7 @@ def run(args: argparse.Namespace) -> int:
     if args.coarse is not None and not args.adaptive:
         raise ValueError("`--coarse` only applies with --adaptive.")
     if args.adaptive:
-        from ..sweep import DEFAULT_TILE as SWEEP_TILE
-
-        if args.dask or args.scheduler or args.processes or args.tile != SWEEP_TILE:
+        if args.dask or args.scheduler or args.processes or args.tile is not None:
             raise ValueError("`--adaptive` runs in this process in its own tiles (4096 cells a side beyond 4096 x 4096); "
                              "drop --processes/--dask/--scheduler/--tile.")
         if args.resume and args.store is None:
@@ -140,19 +139,21 @@ def run(args: argparse.Namespace) -> int:
     zarr_store = not args.adaptive and args.store is not None and args.store.suffix.lower() == ".zarr"
     if zarr_store:  # brute-force tiles into a resumable Zarr store (herdkit.roa.zarrstore.basin_zarr)
         from ..roa.zarrstore import DEFAULT_CHUNK, basin_zarr, check_store_path
-        from ..sweep import DEFAULT_TILE as SWEEP_TILE
 
         if args.dask or args.scheduler or args.processes:
             raise ValueError("`--store` F.zarr runs its tiles in this process; drop --processes/--dask/--scheduler "
                              "(or give a folder store without .zarr).")
         check_store_path(args.store, argument="--store", resume=args.resume)
         res = basin_zarr(params, args.case, store=args.store, resume=args.resume,
-                         tile=DEFAULT_CHUNK if args.tile == SWEEP_TILE else args.tile, kappa=kappa, psi0=psi0, grid=n,
+                         tile=DEFAULT_CHUNK if args.tile is None else args.tile, kappa=kappa, psi0=psi0, grid=n,
                          extent=args.extent, t_final=args.t_final, rtol=args.rtol, atol=args.atol,
                          settle_tol=args.settle_tol, collision_distance=args.collision_distance, workers=args.workers,
                          progress=not args.no_progress)
         return _finish(res, args, n)
     if wants_scale_out(args) and not args.adaptive:  # tiles on an executor and/or a resumable store (herdkit.sweep)
+        from ..sweep import DEFAULT_TILE as SWEEP_TILE
+
+        args.tile = SWEEP_TILE if args.tile is None else args.tile
         res = run_basin_from_args(args, params, grid=n, extent=args.extent)
         return _finish(res, args, n)
     if args.adaptive:
