@@ -320,6 +320,10 @@ def test_cli_brute_force_store_zarr(tmp_path, capsys):
     assert main(big) == 0
     capsys.readouterr()
     assert zarr.open_array(str(tmp_path / "t128.zarr" / "labels"), mode="r").chunks == (128, 128)
+    # without a store or an executor --tile did nothing: refused, not ignored
+    assert main(base[:-4]) == 0 and main(base[:-4] + ["--tile", "8"]) == 2
+    err = capsys.readouterr().err
+    assert "`--tile` only applies with --store" in err and "Traceback" not in err
 
 
 def test_extreme_chunk_and_bad_paths_are_refused_or_handled(tmp_path):

@@ -105,6 +105,9 @@ def run(args: argparse.Namespace) -> int:
         check_metrics_grid((args.grid, args.grid), box=args.entropy_box)
     if args.coarse is not None and not args.adaptive:
         raise ValueError("`--coarse` only applies with --adaptive.")
+    if args.tile is not None and not args.adaptive and not wants_scale_out(args):
+        raise ValueError("`--tile` only applies with --store or --processes/--dask/--scheduler (the map is computed "
+                         "whole without them).")
     if args.adaptive:
         if args.dask or args.scheduler or args.processes or args.tile is not None:
             raise ValueError("`--adaptive` runs in this process in its own tiles (4096 cells a side beyond 4096 x 4096); "
