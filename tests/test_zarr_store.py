@@ -337,6 +337,9 @@ def test_extreme_chunk_and_bad_paths_are_refused_or_handled(tmp_path):
     other.write_text("not a map")
     with pytest.raises(ValueError, match=r"`path` must end in \.npz or \.zarr"):
         load_basin(other)
+    with pytest.raises(TypeError, match="`result` must be a BasinResult"):
+        save_basin_zarr(ref.labels, tmp_path / "labels.zarr")  # bare labels: no cell centres, no metadata
+    assert not (tmp_path / "labels.zarr").exists()
     with pytest.raises(TypeError, match="`store` must be a path ending in .zarr"):
         hk.adaptive_basin(CIRCLE, "circle", grid=16, coarse=8, t_final=60.0, store=5)
 

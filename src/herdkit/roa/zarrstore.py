@@ -307,6 +307,11 @@ def save_basin_zarr(result, path: str | os.PathLike, *, chunk: int = DEFAULT_CHU
     -------
     pathlib.Path
     """
+    from .basin import BasinResult
+
+    if not isinstance(result, BasinResult):
+        raise TypeError(f"`result` must be a BasinResult or AdaptiveBasinResult (a map of herdkit.basin or "
+                        f"herdkit.adaptive_basin), got {type(result).__name__}.")
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
         raise ValueError(f"`chunk` must be a positive integer (cells per chunk side), got {chunk!r}.")
     p = _check_store_path(path, "path")
