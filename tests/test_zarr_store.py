@@ -354,3 +354,19 @@ def test_altered_metadata_is_refused_on_load(tmp_path, w1_64):
     root.write_text(json.dumps(meta))
     with pytest.raises(ValueError, match=r"herdkit metadata \(zarr.json\) does not match its SHA-256"):
         load_basin(path)
+
+
+def test_altered_array_shapes_are_refused_on_load(tmp_path):
+    # the arrays' Zarr metadata (here their shape, halved) is outside the checksums: the shapes must match the
+    # 16 x 16 cell centres and the recorded grid, or the store would load as half a map
+    ref = hk.basin(CIRCLE, "circle", grid=16, t_final=60.0)
+    path = save_basin_zarr(ref, tmp_path / "c.zarr", chunk=8)
+    root = json.loads((path / "zarr.json").read_text())
+    for name in ARRAYS:
+        root["consolidated_metadata"]["metadata"][name]["shape"] = [8, 16]
+        meta = json.loads((path / name / "zarr.json").read_text())
+        meta["shape"] = [8, 16]
+        (path / name / "zarr.json").write_text(json.dumps(meta))
+    (path / "zarr.json").write_text(json.dumps(root))
+    with pytest.raises(ValueError, match=r"shapes \[\(8, 16\)\] do not match its 16 x 16 cell centres"):
+        load_basin(path)

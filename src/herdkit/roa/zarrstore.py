@@ -424,6 +424,14 @@ def load_basin(path: str | os.PathLike, *, verify: bool = True):
         if bad:
             raise ValueError(f"`path` {str(p)!r}: chunk(s) {', '.join(bad[:8])} do not match their SHA-256 checksum "
                              f"or have none (altered on disk); rerun with resume (--resume) to recompute them.")
+    # the arrays' own metadata is not checksummed: their shape must be the map's (the cell centres and its grid)
+    grid = meta.get("grid")
+    expected = (group["y"].shape[0], group["x"].shape[0])
+    shapes = {name: tuple(group[name].shape) for name in meta["arrays"]}
+    if any(shape != expected for shape in shapes.values()) or (grid is not None and expected != (int(grid),) * 2):
+        raise ValueError(f"`path` {str(p)!r}: its arrays' shapes {sorted(set(shapes.values()))} do not match its "
+                         f"{expected[0]} x {expected[1]} cell centres (grid {grid}); the store was altered, "
+                         f"recompute the map.")
     dtypes = meta.get("dtypes") or {}
     arrays = {name: group[name][...] for name in (*meta["arrays"], "x", "y")}
     arrays = {name: a.astype(np.dtype(dtypes[name]), copy=False) if name in dtypes else a for name, a in arrays.items()}
