@@ -370,3 +370,18 @@ def test_altered_array_shapes_are_refused_on_load(tmp_path):
     (path / "zarr.json").write_text(json.dumps(root))
     with pytest.raises(ValueError, match=r"shapes \[\(8, 16\)\] do not match its 16 x 16 cell centres"):
         load_basin(path)
+
+
+def test_altered_label_dtype_is_refused_on_load(tmp_path):
+    # labels are int8 on disk; read as uint8 the escaped label −2 would be 254, an equilibrium index
+    ref = hk.basin(CIRCLE, "circle", grid=16, t_final=60.0)
+    assert (ref.labels == -2).any()
+    path = save_basin_zarr(ref, tmp_path / "c.zarr", chunk=8)
+    root = json.loads((path / "zarr.json").read_text())
+    root["consolidated_metadata"]["metadata"]["labels"]["data_type"] = "uint8"
+    (path / "zarr.json").write_text(json.dumps(root))
+    meta = json.loads((path / "labels" / "zarr.json").read_text())
+    meta["data_type"] = "uint8"
+    (path / "labels" / "zarr.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match="array\\(s\\) labels have dtype uint8, not the int8 written"):
+        load_basin(path)

@@ -433,6 +433,13 @@ def load_basin(path: str | os.PathLike, *, verify: bool = True):
                          f"{expected[0]} x {expected[1]} cell centres (grid {grid}); the store was altered, "
                          f"recompute the map.")
     dtypes = meta.get("dtypes") or {}
+    # and their dtypes the ones written (labels int8 on disk; e.g. uint8 would read undecided −1 as label 255)
+    stored = {name: np.dtype(np.int8 if name == "labels" else dtypes.get(name, DTYPES[name])) for name in shapes}
+    wrong = [name for name in shapes if group[name].dtype != stored[name]]
+    if wrong:
+        raise ValueError(f"`path` {str(p)!r}: array(s) {', '.join(wrong)} have dtype "
+                         f"{', '.join(str(group[n].dtype) for n in wrong)}, not the "
+                         f"{', '.join(str(stored[n]) for n in wrong)} written; the store was altered, recompute the map.")
     arrays = {name: group[name][...] for name in (*meta["arrays"], "x", "y")}
     arrays = {name: a.astype(np.dtype(dtypes[name]), copy=False) if name in dtypes else a for name, a in arrays.items()}
     return _result_from(meta, arrays)
