@@ -147,3 +147,18 @@ def test_custom_law_in_python():
     assert float(law.speed(0.5)) == 0.5  # s(d0) = k / (1 + 1) = 1/2
     # s(d)/d from d^2: d = 0.5 gives 0.5 / 0.5; d = 1 gives (1 / (1 + 2^4)) / 1
     np.testing.assert_allclose(law.speed_over_distance(np.array([0.25, 1.0])), [1.0, 1 / 17], rtol=1e-15)
+
+
+def test_negative_numbers_in_any_notation_are_values_not_options():
+    # argparse alone takes -1e3 (scientific notation) and -inf for options: --extent -1e3 ... was "expected 4
+    # arguments". Every herdkit parser reads them as values.
+    from herdkit.cli import build_parser
+
+    parser = build_parser()
+    args = parser.parse_args(["basin", "--extent", "-1e0", "1e0", "-2E-1", "1", "--grid", "4"])
+    assert list(args.extent) == [-1.0, 1.0, -0.2, 1.0]
+    args = parser.parse_args(["simulate", "--evader", "0.5,0", "--t-final", "2"])
+    assert args.t_final == 2.0
+    # an option is still an option
+    args = parser.parse_args(["basin", "--extent", "-.5", "0.5", "-5e-1", ".5", "--grid", "4"])
+    assert list(args.extent) == [-0.5, 0.5, -0.5, 0.5] and args.grid == 4

@@ -36,6 +36,9 @@ __all__ = [
 ]
 
 
+_NEGATIVE_NUMBER = re.compile(r"^-(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?$|^-inf(?:inity)?$", re.IGNORECASE)
+
+
 class HerdkitParser(argparse.ArgumentParser):
     """An ArgumentParser whose errors are one sentence on stderr and exit status 2.
 
@@ -45,6 +48,9 @@ class HerdkitParser(argparse.ArgumentParser):
     def __init__(self, *args, **kwargs):
         kwargs.setdefault("allow_abbrev", False)
         super().__init__(*args, **kwargs)
+        # a negative number in any notation is a value, not an option: ``--extent -1e3 1e3 -1e3 1e3``
+        # (argparse's own pattern knows only -1 and -1.5)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
 
     def error(self, message: str) -> NoReturn:
         msg = message[0].upper() + message[1:] if message else message
