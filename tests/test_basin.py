@@ -278,3 +278,12 @@ def test_process_workers_give_the_in_process_map():
         np.testing.assert_array_equal(getattr(res, name), getattr(ref, name), err_msg=name)
     assert res.equilibria == ref.equilibria and res.basin_label == ref.basin_label == 0
     assert 0 < ref.fraction < 1  # a map with a boundary, so the tiles differ from one another
+
+
+def test_area_of_an_empty_basin_is_zero_even_when_the_cell_area_overflows():
+    # cells of (5e299)^2 overflow to inf; no cell is in the basin (every start far outside it), so the area is
+    # 0, not 0 * inf = NaN
+    r = hk.basin(hk.HerdingParams(k1=0.0, omega=1.0), "circle", grid=4, t_final=1.0,
+                 extent=(-1e300, 1e300, -1e300, 1e300))
+    assert r.cell_area == float("inf") and not r.in_basin.any()
+    assert r.area == 0.0

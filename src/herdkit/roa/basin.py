@@ -173,8 +173,10 @@ class BasinResult:
 
     @property
     def area(self) -> float:
-        """Basin area estimate: number of basin cells × cell area."""
-        return float(np.sum(self.in_basin)) * self.cell_area
+        """Basin area estimate: number of basin cells × cell area (0 with no basin cell, even where the cell area
+        overflows to inf)."""
+        n = float(np.sum(self.in_basin))
+        return 0.0 if n == 0.0 else n * self.cell_area
 
     @property
     def convergence_time(self) -> np.ndarray:
