@@ -214,8 +214,13 @@ ADAPTIVE_INFO = ("coarse", "tile", "halo", "integrated_fraction", "verified_samp
 """The keys adaptive_basin adds to ``info`` (kept by save and load)."""
 
 
-def check_tiles(n: int, coarse: int, tile: Any = None, halo: Any = None) -> tuple[int, int]:
-    """``(tile, halo)`` validated for an N×N map of coarse grid ``coarse`` (one sentence otherwise)."""
+SAMPLE_BYTES = 24
+"""Working memory per cell of the random verification sample (its sorted int64 indices and the draw's own)."""
+
+
+def check_tiles(n: int, coarse: int, tile: Any = None, halo: Any = None, samples: int = 0) -> tuple[int, int]:
+    """``(tile, halo)`` validated for an N×N map of coarse grid ``coarse`` and a verification sample of
+    ``samples`` cells (one sentence otherwise)."""
     s = n // coarse
     if tile is None:
         tile = n if n <= DEFAULT_TILE else DEFAULT_TILE
@@ -229,6 +234,11 @@ def check_tiles(n: int, coarse: int, tile: Any = None, halo: Any = None) -> tupl
         raise ValueError(f"`halo` = {halo} must be a multiple of the coarse stride {s}, e.g. {HALO_BLOCKS * s}.")
     window = min(n, tile + 2 * halo + 1)
     need = n * n * RESULT_BYTES_PER_CELL + window * window * WINDOW_BYTES_PER_CELL
+    sample_bytes = SAMPLE_BYTES * min(samples, n * n)
+    if need + sample_bytes > MAX_MEMORY and need <= MAX_MEMORY:
+        raise ValueError(f"`verify_samples` = {samples} would need about {sample_bytes / 1024**3:.1f} GiB next to the "
+                         f"{need / 1024**3:.1f} GiB of the map and its tile window, more than the "
+                         f"{MAX_MEMORY / 1024**3:.0f} GiB allowed; give fewer `verify_samples`.")
     if need > MAX_MEMORY:
         raise ValueError(f"`grid` = {n} would need about {need / 1024**3:.1f} GiB (the map at {RESULT_BYTES_PER_CELL} "
                          f"bytes per cell and a {window}² tile window), more than the {MAX_MEMORY / 1024**3:.0f} GiB "
@@ -277,9 +287,10 @@ def adaptive_basin(
         stays ≤ 64 (for N a power of two: 64 cells up to N = 4096, 128 at 8192, a stride of 64
         beyond; N = 6000 gives 375).
     verify_samples : int
-        The random verification sample: this many cells of the map, drawn without
-        replacement (seeded by ``seed``, the same cells whatever the tiling); those that
-        were inferred are integrated (``info["random_samples"]`` counts them).
+        The random verification sample: this many cells of the map (every cell when it
+        asks for more), drawn without replacement (seeded by ``seed``, the same cells
+        whatever the tiling); those that were inferred are integrated
+        (``info["random_samples"]`` counts them). Its indices count in the memory bound.
     seed : int
         Seed of that sample.
     max_rounds : int
@@ -331,8 +342,8 @@ def adaptive_basin(
     _, ext, t_final, rtol, atol, kappa, psi0, tol = check_basin_arguments(
         params, case, kappa=kappa, psi0=psi0, grid=2, extent=extent, t_final=t_final, rtol=rtol, atol=atol,
         settle_tol=settle_tol, collision_distance=collision_distance, workers=workers, progress=progress)
-    tile, halo = check_tiles(n, c, tile, halo)
     verify_samples = integer("verify_samples", verify_samples, minimum=0)
+    tile, halo = check_tiles(n, c, tile, halo, verify_samples)
     max_rounds = integer("max_rounds", max_rounds, minimum=1)
     seed = integer("seed", seed, minimum=0)
     if time_jump is not None:
