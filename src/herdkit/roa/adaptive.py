@@ -57,16 +57,15 @@ MAX_DEFAULT_STRIDE = 64
 
 @dataclass
 class AdaptiveBasinResult(BasinResult):
-    """A :class:`BasinResult` from :func:`adaptive_basin`.
+    """A :class:`BasinResult` from :func:`adaptive_basin`, with two more attributes.
 
-    Extra attributes
-    ----------------
-    integrated : bool (N, N)
-        The cells whose trajectory was integrated (their labels, times, status and work
-        are the engine's, times as float32); the others were inferred (status
-        :data:`INFERRED`, times NaN, work 0). Labels are int8, the work counters int32.
-    unresolved : bool (N, N)
-        Cells still pending when ``max_rounds`` was reached (labelled undecided).
+    Notes
+    -----
+    ``integrated`` (bool, N × N) marks the cells whose trajectory was integrated (their
+    labels, times, status and work are the engine's, times as float32); the others were
+    inferred (status :data:`INFERRED`, times NaN, work 0). Labels are int8, the work
+    counters int32. ``unresolved`` (bool, N × N) marks the cells still pending when
+    ``max_rounds`` was reached (labelled undecided).
     """
 
     integrated: np.ndarray | None = None
