@@ -409,3 +409,20 @@ def test_settings_validation_names_the_setting():
     with pytest.raises(ValueError, match="`t_final` must be at most 200"):
         Settings(t_final=1e300)
     assert time.perf_counter() - t0 < 1.0
+
+
+def test_a_run_that_needs_more_than_the_step_budget_stops_there(monkeypatch):
+    # a pursuer circle of radius 0.2 about a leader at 4, turning at omega = 10, to t = 200: the integrator needs far
+    # more than HERD_MAX_STEPS = 20 000 steps (unbounded, this run took 40 s; bounded about 9 s). The same rule with
+    # a budget of 500 steps, cheaply: it stops with status max_steps before t_final, with and without noise.
+    import herdkit.explore._compute as C
+    from herdkit import Status
+
+    assert C.HERD_MAX_STEPS == 20_000
+    monkeypatch.setattr(C, "HERD_MAX_STEPS", 500)
+    for noise in (0.0, 0.01):
+        tr = C.compute_herd(C.Settings(kappa=4.0, R=0.2, evaders=1, omega=10.0, t_final=200.0, noise=noise))
+        assert tr.status == Status.MAX_STEPS and tr.t[-1] < 200.0
+    monkeypatch.undo()
+    ok = C.compute_herd(C.Settings())  # the worked example finishes within the budget
+    assert ok.status == Status.COMPLETED and ok.t[-1] == 60.0

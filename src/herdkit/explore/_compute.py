@@ -38,6 +38,10 @@ LEADER_ANGLE = 0.0
 """The leader (evader 0) starts at κ (cos ψ0, sin ψ0) with ψ0 = 0, as in the paper's Fig 3 and the basin map."""
 MAX_FRAMES = 240
 """Frames of the herd's animation (the trajectory is sampled at most this many times)."""
+HERD_MAX_STEPS = 20_000
+"""Step budget of the herd's run (the integrator's steps; a noisy run's fixed steps are at most t_final/DT =
+20 000): a few seconds at most. A run that spends it stops there, status MAX_STEPS, its frames up to there shown
+(some corners of the controls, a slow pursuer on a tight circle about a far flock, would take minutes)."""
 
 
 @dataclass(frozen=True)
@@ -150,9 +154,11 @@ def compute_herd(s: Settings):
     (fixed step :data:`DT`, SRA1, stream ``seed``; t_final a multiple of the step); without noise it is exactly
     :func:`herdkit.simulate` (DOP853, rtol 1e-10).
 
-    Returns the :class:`herdkit.Trajectory`, sampled at most :data:`MAX_FRAMES` + 1 times.
+    Returns the :class:`herdkit.Trajectory`, sampled at most :data:`MAX_FRAMES` + 1 times; at most
+    :data:`HERD_MAX_STEPS` steps (a run that needs more ends there, status MAX_STEPS).
     """
     from ..model import Disturbance
+    from ..simulate import simulate
     from ..stochastic import simulate_sde
 
     if s.noise == 0.0:
@@ -163,8 +169,10 @@ def compute_herd(s: Settings):
             raise ValueError(f"with noise the run takes fixed steps of {DT:g}, so `t_final` must be a multiple of "
                              f"{DT:g}, got {s.t_final:g}.")
         t_eval = np.unique(np.round(np.linspace(0, steps, MAX_FRAMES + 1))) * DT
+    if s.noise == 0.0:
+        return simulate(s.params(), initial_flock(s), s.t_final, t_eval=t_eval, max_steps=HERD_MAX_STEPS)
     return simulate_sde(s.params(), initial_flock(s), s.t_final, disturbance=Disturbance(noise=s.noise), dt=DT,
-                        seed=s.seed, t_eval=t_eval)
+                        seed=s.seed, t_eval=t_eval, max_steps=HERD_MAX_STEPS)
 
 
 def basin_case(s: Settings) -> str:
