@@ -128,7 +128,9 @@ def test_a_chunk_without_a_record_is_refused_on_load(tmp_path, w1_64):
     group.attrs["herdkit_chunks"] = records
     for name in group.attrs["herdkit"]["arrays"]:
         (path / name / "c" / "0" / "1").unlink(missing_ok=True)  # an all-False mask chunk has no file
-    zarr.consolidate_metadata(str(path))
+    from herdkit.roa.zarrstore import _consolidate
+
+    _consolidate(path)  # (as the store does: without zarr's warning about consolidated metadata)
     with pytest.raises(ValueError, match=r"chunk\(s\) 0\.1 do not match their SHA-256 checksum or have none"):
         load_basin(path)
 
