@@ -129,3 +129,67 @@ def test_a_failing_figure_is_reported_and_the_rest_written(tmp_path, monkeypatch
     assert "the optimiser did not converge" in (res / "report.md").read_text()
     doc = json.loads((res / "numbers.json").read_text())
     assert "not_reproduced" in doc["figures"]["fig8a"]
+
+
+def test_the_certified_section_writes_its_figure_certificates_and_report_text(tmp_path, monkeypatch, capsys):
+    # the section's wiring, with the circle law's certified ellipse alone (about 1 s) in place of the three panels
+    # (their science: tests/test_certify_*.py; the whole section: the slow test below and herdkit reproduce)
+    from matplotlib.figure import Figure
+
+    import herdkit as hk
+    import herdkit.paper.certified as C
+    from herdkit.certify import largest_certified_ellipse, plot_certificate
+    from herdkit.paper import reproduce as R
+    from herdkit.paper._common import quality_of
+    from herdkit.paper.report import write_report_html, write_report_md
+
+    def one_panel(*, grid):
+        fig = Figure()
+        ax = fig.subplots()
+        ell = largest_certified_ellipse(hk.HerdingParams(**C.CIRCLE))
+        plot_certificate(ell, ax)
+        return fig, {"circle: ellipse area": ell.area}, {"circle_ellipse": ell}
+
+    monkeypatch.setattr(C, "certified_figure", one_panel)
+    (tmp_path / "figures").mkdir()
+    said = []
+    entry = R._certified_section(tmp_path, quality_of("quick"), said.append, 14, 15)
+    assert entry["files"] == {"png": "figures/certified.png", "svg": "figures/certified.svg"}
+    assert entry["certificates"] == {"circle_ellipse": "certificates/circle_ellipse.json"}
+    assert entry["values"]["circle: ellipse area"] == pytest.approx(0.9627, abs=5e-4)  # the proved ellipse's area
+    assert said and said[0].startswith("[14/15] certified regions of attraction: figures/certified.png")
+    # the file alone re-verifies
+    assert main(["certify", "--check", str(tmp_path / "certificates" / "circle_ellipse.json")]) == 0
+    assert "valid" in capsys.readouterr().out
+    ctx = {"command": "herdkit reproduce", "version": hk.__version__, "quality": "quick", "seconds": 1.0,
+           "numbers": {"counts": {"reproduced": 0, "differs": 0}, "numbers": []}, "figures": [], "errata": "",
+           "beyond": [entry]}
+    write_report_md(tmp_path / "report.md", ctx)
+    write_report_html(tmp_path / "report.html", ctx, tmp_path)
+    md = (tmp_path / "report.md").read_text()
+    assert "## Beyond the paper: certified regions of attraction" in md
+    assert "![certified](figures/certified.png)" in md and "`certificates/circle_ellipse.json`" in md
+    html = (tmp_path / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == 1 and "certificates/circle_ellipse.json" in html
+    # a failure is the section's message, and leaves no file
+    monkeypatch.setattr(C, "certified_figure", lambda *, grid: 1 / 0)
+    for f in (tmp_path / "figures").iterdir():
+        f.unlink()
+    bad = R._certified_section(tmp_path, quality_of("quick"), said.append, 14, 15)
+    assert bad["files"] is None and bad["missing"].startswith("computing it failed: ZeroDivisionError")
+    assert list((tmp_path / "figures").iterdir()) == []
+
+
+@pytest.mark.slow
+def test_the_certified_figure_proves_the_three_examples():
+    # the numbers the certificates reach (tests/test_certify_*.py prove each of them too): circle law polygon >= 95 %
+    # of the exact 7.9572 with PI-ROA radius >= 1.30 (exact 1.3697); the spiral leader's circle r = kappa proved; the
+    # settled follower's polygon >= 95 % of its exact basin
+    from herdkit.paper.certified import certified_figure
+
+    _, v, certs = certified_figure(grid=60)
+    assert v["circle: polygon certified"] and v["circle: polygon share of the exact basin"] >= 0.95
+    assert v["circle: polygon PI-ROA radius"] >= 1.30
+    assert v["spiral: every start on r = κ proved to converge"] and not v["spiral: ellipse contains r = κ"]
+    assert v["follower: polygon share of the exact basin"] >= 0.95
+    assert set(certs) == {f"{a}_{b}" for a in ("circle", "spiral", "follower") for b in ("polygon", "ellipse")}

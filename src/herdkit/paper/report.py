@@ -73,6 +73,21 @@ def _demote(md: str, levels: int = 1) -> str:
     return re.sub(r"^(#+) ", lambda m: "#" * (len(m.group(1)) + levels) + " ", md, flags=re.M)
 
 
+BEYOND_TEXT = {
+    "certified": (
+        "The paper's regions of attraction are sampled estimates (a quadratic Lyapunov ellipse checked on points). "
+        "herdkit proves them in ball arithmetic (python-flint arb): each ellipse by branch and bound on V̇ < 0, each "
+        "polygon by Poincaré–Bendixson (the field points strictly inwards across every edge, one proved stable "
+        "equilibrium inside, and a Dulac function whose div(B f) has a proved sign, so no closed orbit). Left: the "
+        "circle law of Section 5.4 (k = 1, ω = 1, R = 2) over its exact basin. Middle: the spiral leader of the "
+        "worked example (κ = 1), where no quadratic ellipse contains the circle r = κ but a polygon proves that "
+        "every start on it converges (B = exp(φ), φ a fitted quartic: div f itself is positive on part of the "
+        "disc). Right: a follower once the leader has settled (the circle law at the pursuer's radius R*), over "
+        "its exact basin and a brute-force map."),
+}
+"""The text of each section beyond the paper's figures (by its name)."""
+
+
 def _report_md(ctx: dict) -> str:
     out = ["# herdkit reproduces Singh & Chakraborty, *Planar Herding of Multiple Evaders with a Single Herder*", ""]
     out.append(f"Made by `{ctx['command']}` with herdkit {ctx['version']} (quality `{ctx['quality']}`) in "
@@ -105,6 +120,15 @@ def _report_md(ctx: dict) -> str:
         for note in f["notes"]:
             out += [f"- {note}"]
         out.append("")
+    for b in ctx.get("beyond", []):
+        out += [f"## {b['title']}", "", BEYOND_TEXT[b["name"]], ""]
+        if b["files"]:
+            out += [f"![{b['name']}]({b['files']['png']})", "", f"Files: `{b['files']['png']}`, `{b['files']['svg']}` "
+                    f"({b['seconds']:.1f} s). Certificates: " + ", ".join(f"`{c}`" for c in b["certificates"].values())
+                    + " (re-verify one with `herdkit certify --check FILE`).", ""]
+            out += ["Our numbers:", ""] + [f"- {k}: {_fmt(v)}" for k, v in b["values"].items()] + [""]
+        else:
+            out += [f"**Not computed:** {b['missing']}", ""]
     out += ["## Errata", "", _demote(ctx["errata"], 2)]
     return "\n".join(out) + "\n"
 
@@ -269,6 +293,19 @@ def write_report_html(path: Path, ctx: dict, root: Path) -> None:
                          f"<p class=\"missing\"><strong>Not reproduced:</strong> {e(f['missing'])}</p>")
         if f["notes"]:
             parts.append("<ul>" + "".join(f"<li>{e(n)}</li>" for n in f["notes"]) + "</ul>")
+        parts.append("</section>")
+    for b in ctx.get("beyond", []):
+        parts.append(f"<section id=\"{e(b['name'])}\"><h2>{e(b['title'])}</h2><p>{e(BEYOND_TEXT[b['name']])}</p>")
+        if b["files"]:
+            data = base64.b64encode((root / b["files"]["png"]).read_bytes()).decode("ascii")
+            parts.append(f"<figure><img alt=\"{e(b['name'])}\" src=\"data:image/png;base64,{data}\">"
+                         f"<figcaption>Certified sets (blue: polygons, red: ellipses) over the exact basins; "
+                         f"certificates: {', '.join(e(c) for c in b['certificates'].values())} (re-verify one with "
+                         f"<code>herdkit certify --check FILE</code>).</figcaption></figure>")
+            parts.append("<p>Our numbers:</p><ul>" + "".join(f"<li>{e(k)}: {e(_fmt(v))}</li>" for k, v in b["values"].items())
+                         + "</ul>")
+        else:
+            parts.append(f"<p class=\"missing\"><strong>Not computed:</strong> {e(b['missing'])}</p>")
         parts.append("</section>")
     parts += ["<section class=\"errata\"><h2>Errata</h2>", markdown_to_html(_demote(ctx["errata"], 1)),
               "</section>", f"<script type=\"application/json\" id=\"numbers\">{json.dumps(ctx['numbers']['counts'])}</script>",

@@ -86,6 +86,43 @@ def _stderr(msg: str) -> None:
     print(f"herdkit reproduce: {msg}", file=sys.stderr, flush=True)
 
 
+def _certified_section(tmp: Path, q, say, step: int, total: int) -> dict:
+    """The certified regions of attraction (:mod:`herdkit.paper.certified`): their figure, numbers and certificate
+    files in ``tmp``; a failure is reported in the section, not fatal to the reproduction."""
+    from .certified import certified_figure
+
+    t0 = time.perf_counter()
+    entry = {"name": "certified", "title": "Beyond the paper: certified regions of attraction", "files": None,
+             "values": {}, "certificates": {}, "missing": "", "seconds": 0.0}
+    files: list[Path] = []
+    try:
+        fig, values, certs = certified_figure(grid=min(300, q.basin_grid))
+        entry["files"] = {}
+        for fmt in ("png", "svg"):
+            rel = f"figures/certified.{fmt}"
+            fig.savefig(tmp / rel, format=fmt, dpi=110)
+            files.append(tmp / rel)
+            entry["files"][fmt] = rel
+        (tmp / "certificates").mkdir(exist_ok=True)
+        for name, cert in certs.items():
+            rel = f"certificates/{name}.json"
+            cert.write(tmp / rel)
+            files.append(tmp / rel)
+            entry["certificates"][name] = rel
+        entry["values"] = values
+    except Exception as exc:  # reported, as a figure's failure is
+        for f in files:
+            f.unlink(missing_ok=True)
+        entry["files"], entry["certificates"] = None, {}
+        entry["missing"] = f"computing it failed: {type(exc).__name__}: {exc}"
+        say(f"[{step}/{total}] certified regions of attraction: FAILED ({type(exc).__name__}: {exc})")
+        return entry
+    entry["seconds"] = time.perf_counter() - t0
+    say(f"[{step}/{total}] certified regions of attraction: figures/certified.png, {len(certs)} certificates "
+        f"({entry['seconds']:.1f} s)")
+    return entry
+
+
 def reproduce(
     out: str | os.PathLike,
     *,
@@ -96,6 +133,11 @@ def reproduce(
     command: str = "herdkit reproduce",
 ) -> ReproduceResult:
     """Write the paper's figures, ``numbers.json``, ``report.md`` and ``report.html`` into ``out``.
+
+    A whole reproduction (``only`` None) also proves the regions of attraction of the paper's
+    examples (:mod:`herdkit.paper.certified`: ``figures/certified.png`` and the certificate files
+    ``certificates/*.json``, which ``herdkit certify --check`` re-verifies) for the report's last
+    section.
 
     Parameters
     ----------
@@ -137,7 +179,7 @@ def reproduce(
         missing: dict = {}
         failed: dict = {}
         entries = []
-        total = len(names) + 1
+        total = len(names) + 1 + (only is None)  # the figures, the certified regions (a whole run), numbers.json
         for k, name in enumerate(names, start=1):
             spec = FIGURES[name]
             if spec.make is None:
@@ -174,6 +216,9 @@ def reproduce(
             say(f"[{k}/{total}] {name}: {', '.join(files.values())} ({dt:.1f} s)")
             entries.append({"name": name, "title": spec.title, "label": spec.label, "caption": spec.caption,
                             "files": files, "values": values, "notes": list(spec.notes), "missing": "", "seconds": dt})
+        beyond = []
+        if only is None:  # a whole reproduction: also the certified regions of attraction (beyond the paper)
+            beyond.append(_certified_section(tmp, q, say, total - 1, total))
         t0 = time.perf_counter()
         doc = numbers_document(quality=q.name)
         if only is not None:
@@ -187,7 +232,7 @@ def reproduce(
             f"({time.perf_counter() - t0:.1f} s)")
         seconds = time.perf_counter() - t_start
         ctx = {"command": command, "version": __version__, "quality": q.name, "seconds": seconds, "numbers": doc,
-               "figures": entries, "errata": errata_text()}
+               "figures": entries, "errata": errata_text(), "beyond": beyond}
         write_report_md(tmp / "report.md", ctx)
         write_report_html(tmp / "report.html", ctx, tmp)
         # Into place: an existing (empty or forced) folder is moved aside first.
