@@ -439,6 +439,7 @@ def test_custom_law_end_to_end_through_the_engine():
     print(f"\ncustom law: first label_leaders call (compile + run) {compile_and_run:.1f} s")
 
 
+@pytest.mark.slow  # herdkit against herdkit (a wiring check, 20 s of compiling); the custom law's evidence is the test above
 def test_custom_inverse_cube_equals_the_built_in_law():
     """k/d^3 written by the user and InversePower(p = 3) are one model: the same speeds (to rounding), the
     same labels, and trajectories at fixed output times equal to 1e-12 (a flock, no limit). Under a speed
