@@ -27,10 +27,10 @@ import numpy as np
 from ..model import _formulas as F
 from . import _kernels as _builtin
 
-__all__ = ["kernels_for", "coupled_for", "custom_instances"]
+__all__ = ["kernels_for", "coupled_for", "bound_to_law", "custom_instances"]
 
 _INSTANCES: dict = {}
-_COUPLED: dict = {}
+_BOUND: dict = {}
 _LOCK = threading.Lock()
 _COUNTER = itertools.count(1)
 
@@ -48,28 +48,35 @@ def kernels_for(model) -> ModuleType:
     return mod
 
 
-def coupled_for(model) -> ModuleType:
-    """The coupled-flock kernels (:mod:`herdkit.engine._coupled`) bound to ``model``'s law: the built-in module,
-    or, for a custom law, a second execution of its source with that law's kernels instance injected as
-    ``_KERNELS`` (uncached; compiled on first use, about 10 s)."""
-    from . import _coupled as builtin_coupled
-
+def bound_to_law(module: ModuleType, model) -> ModuleType:
+    """``module`` (a kernels source that reads the single-evader kernels from its global ``_KERNELS``) bound to
+    ``model``'s law: ``module`` itself for a built-in law; for a custom law, a second execution of its source
+    with that law's :func:`kernels_for` instance injected as ``_KERNELS`` (uncached, compiled on first use),
+    one per (module, law) for the life of the process."""
     law = model.evader
     if law.code != F.LAW_CUSTOM:
-        return builtin_coupled
+        return module
     kernels = kernels_for(model)
     with _LOCK:
-        mod = _COUPLED.get(law)
+        mod = _BOUND.get((module.__name__, law))
         if mod is None:
-            name = f"{builtin_coupled.__name__}_custom{next(_COUNTER)}"
-            spec = importlib.util.spec_from_file_location(name, builtin_coupled.__file__)
+            name = f"{module.__name__}_custom{next(_COUNTER)}"
+            spec = importlib.util.spec_from_file_location(name, module.__file__)
             if spec is None or spec.loader is None:  # pragma: no cover - the source ships with the package
-                raise RuntimeError("the engine's coupled kernels source cannot be found for a custom law.")
+                raise RuntimeError(f"the kernels source {module.__name__} cannot be found for a custom law.")
             mod = importlib.util.module_from_spec(spec)
             mod._KERNELS = kernels
             spec.loader.exec_module(mod)
-            _COUPLED[law] = mod
+            _BOUND[module.__name__, law] = mod
     return mod
+
+
+def coupled_for(model) -> ModuleType:
+    """The coupled-flock kernels (:mod:`herdkit.engine._coupled`) bound to ``model``'s law (:func:`bound_to_law`;
+    a custom law's compile on first use, about 10 s)."""
+    from . import _coupled
+
+    return bound_to_law(_coupled, model)
 
 
 def custom_instances() -> int:

@@ -20,10 +20,7 @@ are computed with it, and equals the reference path's to rounding.
 
 from __future__ import annotations
 
-import importlib.util
-import itertools
 import math
-import threading
 import time
 from dataclasses import dataclass, field
 from types import ModuleType
@@ -38,14 +35,13 @@ from .. import frames
 from .._progress import Progress, check_progress, reporter
 from .._validate import MAX_MEMORY, integer, output_times, positive
 from ..model import Disturbance, Model, as_disturbance, as_model
-from ..model import _formulas as F
 from ..model._disturbance import STEP_SNAP
 from ..params import HerdingParams, as_flock, check_collision_distance, check_spiral_length
 from ..simulate import check_phase
 from ..stochastic import DEFAULT_SCHEME, MAX_SDE_STEPS
 from . import _kernels as K
 from . import _noisy as _N
-from ._instances import kernels_for
+from ._instances import bound_to_law
 from .batch import _check_workers, engine_model, workers_context
 
 __all__ = ["simulate_noisy_flocks", "NoisyFlocksResult", "flock_generators", "SCHEMES", "CHUNK", "MAX_STEPS"]
@@ -152,29 +148,9 @@ class NoisyFlocksResult:
 
 # --------------------------------------------------------------------------- kernels per law
 
-_INSTANCES: dict = {}
-_LOCK = threading.Lock()
-_COUNTER = itertools.count(1)
-
-
 def kernels_of(model: Model) -> ModuleType:
-    """The noisy-flock kernels bound to ``model``'s law: the built-in module, or for a custom law a second
-    execution of its source with that law's single-evader kernels injected as ``_KERNELS`` (uncached)."""
-    law = model.evader
-    if law.code != F.LAW_CUSTOM:
-        return _N
-    kernels = kernels_for(model)
-    with _LOCK:
-        mod = _INSTANCES.get(law)
-        if mod is None:
-            spec = importlib.util.spec_from_file_location(f"{_N.__name__}_custom{next(_COUNTER)}", _N.__file__)
-            if spec is None or spec.loader is None:  # pragma: no cover - the source ships with the package
-                raise RuntimeError("the engine's noisy kernels source cannot be found for a custom law.")
-            mod = importlib.util.module_from_spec(spec)
-            mod._KERNELS = kernels
-            spec.loader.exec_module(mod)
-            _INSTANCES[law] = mod
-    return mod
+    """The noisy-flock kernels bound to ``model``'s law (:func:`herdkit.engine._instances.bound_to_law`)."""
+    return bound_to_law(_N, model)
 
 
 # --------------------------------------------------------------------------- the entry

@@ -8,10 +8,7 @@ messages.
 
 from __future__ import annotations
 
-import importlib.util
-import itertools
 import math
-import threading
 from dataclasses import dataclass, field
 from types import ModuleType
 from typing import Any
@@ -22,7 +19,6 @@ from gymnasium import spaces
 
 from .._validate import integer, nonnegative, positive
 from ..model import DEFAULT_KAPPA, Model, as_flock, as_model
-from ..model import _formulas as F
 
 __all__ = [
     "HerdingEnv",
@@ -473,31 +469,10 @@ def _options_flock(c: HerdingConfig, options: dict | None) -> np.ndarray | None:
 
 # --------------------------------------------------------------------------- kernels per evader law
 
-_INSTANCES: dict = {}
-_LOCK = threading.Lock()
-_COUNTER = itertools.count(1)
-
-
 def kernels_for(model: Model) -> ModuleType:
-    """The environment's kernels for ``model``'s law: the built-in module, or, for a custom law, its source
-    executed again with the engine's kernels instance of that law injected as ``_KERNELS`` (uncached)."""
-    from . import _kernels as builtin
+    """The environment's kernels for ``model``'s law: the built-in module, or for a custom law its source executed
+    again with the engine's kernels instance of that law (:func:`herdkit.engine._instances.bound_to_law`)."""
+    from ..engine._instances import bound_to_law
+    from . import _kernels
 
-    law = model.evader
-    if law.code != F.LAW_CUSTOM:
-        return builtin
-    from ..engine._instances import kernels_for as engine_kernels_for
-
-    engine = engine_kernels_for(model)
-    with _LOCK:
-        mod = _INSTANCES.get(law)
-        if mod is None:
-            name = f"{builtin.__name__}_custom{next(_COUNTER)}"
-            spec = importlib.util.spec_from_file_location(name, builtin.__file__)
-            if spec is None or spec.loader is None:  # pragma: no cover - the source ships with the package
-                raise RuntimeError("the environment's kernels source cannot be found for a custom law.")
-            mod = importlib.util.module_from_spec(spec)
-            mod._KERNELS = engine
-            spec.loader.exec_module(mod)
-            _INSTANCES[law] = mod
-    return mod
+    return bound_to_law(_kernels, model)
