@@ -137,9 +137,7 @@ def certificate_dict(cert: Any) -> dict[str, Any]:
         "precision": cert.precision,
         "model": _hexify(cert.model.to_dict()),
         "kappa": None if cert.kappa is None else hexf(cert.kappa),
-        "equilibrium": {"box": [hexf(x) for x in eq.box],
-                        "preconditioner": [[hexf(x) for x in row] for row in eq.preconditioner],
-                        "enclosure": [hexf(x) for x in eq.enclosure], "kind": eq.kind},
+        "equilibrium": _equilibrium_dict(eq),
         "set": {"type": "ellipse", "center": [hexf(c[0]), hexf(c[1])],
                 "matrix": [[hexf(A[0, 0]), hexf(A[0, 1])], [hexf(A[1, 0]), hexf(A[1, 1])]]},
         "core": None if cert.core is None else {"box": [hexf(x) for x in cert.core], "bound": hexf(cert.core_bound)},
@@ -151,6 +149,13 @@ def certificate_dict(cert: Any) -> dict[str, Any]:
                     "boxes": len(cert.boxes), "seconds": cert.seconds, "herdkit": __version__,
                     "python-flint": flint.__version__},
     }
+
+
+def _equilibrium_dict(eq: Any) -> dict[str, Any]:
+    """A certificate's equilibrium entry (what :func:`_equilibrium_entry` reads back): the Krawczyk box, its
+    preconditioner, the enclosure and the kind, every number as a hex float."""
+    return {"box": [hexf(x) for x in eq.box], "preconditioner": [[hexf(x) for x in row] for row in eq.preconditioner],
+            "enclosure": [hexf(x) for x in eq.enclosure], "kind": eq.kind}
 
 
 def _polygon_dict(cert: Any) -> dict[str, Any]:
@@ -174,9 +179,7 @@ def _polygon_dict(cert: Any) -> dict[str, Any]:
         "precision": cert.precision,
         "model": _hexify(cert.model.to_dict()),
         "kappa": None if cert.kappa is None else hexf(cert.kappa),
-        "equilibrium": {"box": [hexf(x) for x in eq.box],
-                        "preconditioner": [[hexf(x) for x in row] for row in eq.preconditioner],
-                        "enclosure": [hexf(x) for x in eq.enclosure], "kind": eq.kind},
+        "equilibrium": _equilibrium_dict(eq),
         "set": {"type": "polygon", "vertices": [[hexf(u), hexf(v)] for u, v in cert.vertices]},
         "dulac": _dulac_dict(cert.dulac),
         "edge_columns": EDGE_COLUMNS,

@@ -43,7 +43,7 @@ from .._progress import Progress, reporter
 from .._validate import MAX_MEMORY, integer, positive
 from ..model import as_model
 from ..params import HerdingParams, check_collision_distance
-from .basin import UNDECIDED, BasinResult, basin_setup, cell_centres, check_basin_arguments, label_points
+from .basin import DEFAULT_ATOL, DEFAULT_RTOL, DEFAULT_T_FINAL, UNDECIDED, BasinResult, basin_setup, cell_centres, check_basin_arguments, label_points
 
 __all__ = ["adaptive_basin", "AdaptiveBasinResult", "check_adaptive_grid", "check_tiles", "INFERRED", "DEFAULT_TILE"]
 
@@ -256,9 +256,9 @@ def adaptive_basin(
     kappa: float | None = None,
     psi0: float = 0.0,
     extent: tuple[float, float, float, float] | None = None,
-    t_final: float = 100.0,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
+    t_final: float = DEFAULT_T_FINAL,
+    rtol: float = DEFAULT_RTOL,
+    atol: float = DEFAULT_ATOL,
     settle_tol: float | None = None,
     collision_distance: float | None = None,
     workers: int | None = None,

@@ -299,8 +299,9 @@ class BasinResult:
 
 
 def _jsonable(obj: Any) -> Any:
+    """``obj`` with NumPy scalars as Python numbers, non-finite floats as None and keys as strings (strict JSON)."""
     if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
+        return {str(k): _jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [_jsonable(v) for v in obj]
     if isinstance(obj, (np.floating, float)):
@@ -308,6 +309,8 @@ def _jsonable(obj: Any) -> Any:
         return f if math.isfinite(f) else None
     if isinstance(obj, np.integer):
         return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
     return obj
 
 
@@ -460,6 +463,14 @@ def label_points(params, case: str, setup: dict, pts: np.ndarray, options: dict)
                              escape_radius=setup["escape_radius"], **options)
 
 
+DEFAULT_T_FINAL = 100.0
+"""Longest integration of a basin cell (every map: brute force, adaptive, tiled, and basin stability)."""
+DEFAULT_RTOL = 1e-8
+"""Relative tolerance of a basin cell's integration."""
+DEFAULT_ATOL = 1e-10
+"""Absolute tolerance of a basin cell's integration."""
+
+
 def basin(
     params: HerdingParams | None = None,
     case: str = "follower",
@@ -468,9 +479,9 @@ def basin(
     psi0: float = 0.0,
     grid: int = 201,
     extent: tuple[float, float, float, float] | None = None,
-    t_final: float = 100.0,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
+    t_final: float = DEFAULT_T_FINAL,
+    rtol: float = DEFAULT_RTOL,
+    atol: float = DEFAULT_ATOL,
     settle_tol: float | None = None,
     collision_distance: float | None = None,
     workers: int | None = None,

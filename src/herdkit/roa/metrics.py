@@ -51,7 +51,7 @@ import numpy as np
 from .._progress import Progress, reporter
 from .._validate import MAX_MEMORY, integer
 from ..params import HerdingParams, check_collision_distance
-from .basin import BYTES_PER_CELL, COLLIDED, ESCAPED, UNDECIDED, BasinResult
+from .basin import BYTES_PER_CELL, DEFAULT_ATOL, DEFAULT_RTOL, DEFAULT_T_FINAL, COLLIDED, ESCAPED, UNDECIDED, BasinResult
 
 __all__ = ["basin_metrics", "BasinMetrics", "basin_entropy", "basin_stability", "BasinStability", "check_metrics_grid",
            "uncertain_fractions", "boundary_cells", "box_counts", "label_name", "DEFAULT_BOX", "DEFAULT_CONFIDENCE"]
@@ -551,9 +551,9 @@ def basin_stability(
     kappa: float | None = None,
     psi0: float = 0.0,
     extent: tuple[float, float, float, float] | None = None,
-    t_final: float = 100.0,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
+    t_final: float = DEFAULT_T_FINAL,
+    rtol: float = DEFAULT_RTOL,
+    atol: float = DEFAULT_ATOL,
     settle_tol: float | None = None,
     collision_distance: float | None = None,
     workers: int | None = None,

@@ -50,6 +50,7 @@ import numpy as np
 
 from .._io import check_path_name, current_command
 from .._version import __version__
+from .basin import _jsonable
 
 __all__ = ["save_basin_zarr", "load_basin", "save_basin", "basin_zarr", "ZarrMapWriter", "check_store_path", "ZARR_RECOMMENDED_CELLS",
            "DEFAULT_CHUNK", "STORE_KIND"]
@@ -69,21 +70,6 @@ ADAPTIVE_ARRAYS = ("integrated", "unresolved")
 
 def _sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        f = float(obj)
-        return f if math.isfinite(f) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
 
 
 def spec_digest(spec: Mapping[str, Any]) -> str:
@@ -275,10 +261,8 @@ class ZarrMapWriter:
 
 
 def _metadata(result, command: str | None) -> dict:
-    from .basin import _jsonable as basin_jsonable
-
     meta = {"result": "herdkit.AdaptiveBasinResult" if getattr(result, "integrated", None) is not None
-            else "herdkit.BasinResult", **basin_jsonable(result.summary())}
+            else "herdkit.BasinResult", **_jsonable(result.summary())}
     meta["parameters"] = meta.get("params")
     meta["seed"] = result.info.get("seed")
     meta["herdkit_version"] = __version__

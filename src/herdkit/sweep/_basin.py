@@ -19,6 +19,7 @@ import numpy as np
 
 from ..model import Model
 from ..params import HerdingParams
+from ..roa.basin import DEFAULT_ATOL, DEFAULT_RTOL, DEFAULT_T_FINAL
 from ._run import ChunkJob, run_chunks
 
 __all__ = ["run_basin", "basin_job", "DEFAULT_TILE"]
@@ -79,9 +80,9 @@ def basin_job(
     psi0: float = 0.0,
     grid: int = 201,
     extent: tuple[float, float, float, float] | None = None,
-    t_final: float = 100.0,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
+    t_final: float = DEFAULT_T_FINAL,
+    rtol: float = DEFAULT_RTOL,
+    atol: float = DEFAULT_ATOL,
     settle_tol: float | None = None,
     collision_distance: float | None = None,
     tile: int = DEFAULT_TILE,
@@ -134,9 +135,9 @@ def run_basin(
     psi0: float = 0.0,
     grid: int = 201,
     extent: tuple[float, float, float, float] | None = None,
-    t_final: float = 100.0,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
+    t_final: float = DEFAULT_T_FINAL,
+    rtol: float = DEFAULT_RTOL,
+    atol: float = DEFAULT_ATOL,
     settle_tol: float | None = None,
     collision_distance: float | None = None,
     tile: int = DEFAULT_TILE,
