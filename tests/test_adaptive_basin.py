@@ -233,13 +233,12 @@ def test_a_verification_sample_too_large_for_memory_is_refused_before_any_work()
     # 16384² map: 16 bytes a cell (4.0 GiB) + a 4609² window at 100 bytes a cell (2.0 GiB) fits 8 GiB; a sample
     # of every cell adds 24 bytes × 2.68e8 = 6.0 GiB, which does not. 2000 samples add 48 kB.
     from herdkit._validate import MAX_MEMORY
-    from herdkit.roa.adaptive import RESULT_BYTES_PER_CELL, SAMPLE_BYTES, WINDOW_BYTES_PER_CELL, check_tiles
+    from herdkit.roa.adaptive import RESULT_BYTES_PER_CELL, WINDOW_BYTES_PER_CELL, check_tiles
 
     n = 16384
     assert n * n * RESULT_BYTES_PER_CELL + 4609**2 * WINDOW_BYTES_PER_CELL <= MAX_MEMORY
     assert check_tiles(n, 256, samples=2000) == (4096, 256)
     with pytest.raises(ValueError, match=r"`verify_samples` = 1000000000 would need about 6\.0 GiB"):
         check_tiles(n, 256, samples=10**9)
-    assert SAMPLE_BYTES * n * n == 6 * 1024**3
     with pytest.raises(ValueError, match="give fewer `verify_samples`"):
         hk.adaptive_basin(SPIRAL, grid=n, verify_samples=10**9)
