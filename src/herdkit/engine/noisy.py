@@ -53,7 +53,6 @@ CHUNK = 1024
 MAX_STEPS = MAX_SDE_STEPS
 """Default step budget of one flock (``max_steps``), :func:`herdkit.stochastic.simulate_sde`'s: a run with
 t_final/dt above it is refused up front."""
-_STEP_SNAP = STEP_SNAP  # (the model layer's: t_final/dt, the sensor period/dt, τ/h and the output times)
 
 
 def flock_generators(seed: int, indices: ArrayLike) -> List:
@@ -284,7 +283,7 @@ def simulate_noisy_flocks(
         times = output_times(t_eval, t_final)
         ks = times / h
         kr = np.round(ks)
-        if np.any(np.abs(ks - kr) > _STEP_SNAP * np.maximum(1.0, ks)):
+        if np.any(np.abs(ks - kr) > STEP_SNAP * np.maximum(1.0, ks)):
             bad = float(times[np.argmax(np.abs(ks - kr))])
             raise ValueError(f"`t_eval` must lie on the step grid (multiples of the step {h:g} = t_final / {n_steps}); "
                              f"{bad:g} does not.")
@@ -317,9 +316,9 @@ def simulate_noisy_flocks(
     em = engine_model(model, K.MODE_OWN)
     delayed = dist.delay > 0.0 and not model.is_circle_law
     qd = dist.delay / h
-    qi = int(math.floor(qd + _STEP_SNAP * max(1.0, qd)))
+    qi = int(math.floor(qd + STEP_SNAP * max(1.0, qd)))
     qf = max(0.0, qd - qi)
-    if qf < _STEP_SNAP * max(1.0, qd):
+    if qf < STEP_SNAP * max(1.0, qd):
         qf = 0.0
     fpar = np.zeros(_N.FP_SIZE)
     fpar[_N.FP_H] = h
